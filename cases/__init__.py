@@ -1,0 +1,1 @@
+"""twinsph.cases: the shipped scenes."""

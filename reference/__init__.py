@@ -1,0 +1,1 @@
+"""twinsph.reference: the serial Numba oracle, float64, one function per stage."""

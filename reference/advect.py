@@ -1,0 +1,123 @@
+"""advect: time integration of the fluid particles and the Monaghan & Kos (1999) time step.
+
+Two second-order integrators (a "step" is one full time step in every speed figure):
+- 'verlet', velocity Verlet / kick-drift-kick, one force evaluation per step:
+      kick:  v^{n+1/2} = v^n + dt/2 a^n
+             rho += dt/2 drho(x^n, v^{n+1/2})      (density stage, table of x^n)
+      drift: x^{n+1} = x^n + dt v^{n+1/2}
+             rho += dt/2 drho(x^{n+1}, v^{n+1/2})  (density stage, then the pressure)
+             a^{n+1} from the force stage
+      kick:  v^{n+1} = v^{n+1/2} + dt/2 a^{n+1}
+  Density is carried by the continuity rate at the half-step velocity, averaged over the
+  positions at both ends: the step is time-reversible and second order. Two simpler forms
+  were measured to gain energy without bound in a periodic box (alpha = delta = 0): kicking
+  rho with the rates of the two evaluations (first-order drift, growing), and taking the
+  pressure from rho half a step behind the positions (unstable).
+- 'predictor-corrector' of SPHysics (Monaghan 1989), two evaluations per step:
+      predict: phi^{n+1/2} = phi^n + dt/2 F(phi^n)                   (then evaluate at n+1/2)
+      correct: phi^{n+1/2} = phi^n + dt/2 F(phi^{n+1/2}); phi^{n+1} = 2 phi^{n+1/2} - phi^n
+  with x corrected from the corrected velocity, x^{n+1/2} = x^n + dt/2 v^{n+1/2}.
+Density is integrated only with the continuity method; summation recomputes it.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..particles import FLUID
+
+KICK, DRIFT, PREDICT, CORRECT, FORCES_ONLY = 0, 1, 2, 3, 4
+PHASES = {
+    "kick": KICK,
+    "drift": DRIFT,
+    "predict": PREDICT,
+    "correct": CORRECT,
+    "forces_only": FORCES_ONLY,  # sum body forces after an evaluation, move nothing
+}
+
+
+@njit(cache=True)
+def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, x_start, v_start, rho_start):
+    """Move fluid particles through one phase of the integrator; returns the largest
+    displacement of a fluid particle in this phase [m] and that particle (-1 if none).
+
+    x, v (N, d), rho (N,) are updated in place; acc (N, d), drho (N,) are the last
+    evaluation; x_start, v_start, rho_start hold the step's start state (predictor-corrector).
+    """
+    dim = x.shape[1]
+    half = 0.5 * dt
+    largest_move2 = 0.0
+    mover = -1
+    if phase == FORCES_ONLY:
+        return 0.0, mover
+    for a in range(x.shape[0]):
+        if kind[a] != FLUID:
+            continue
+        move2 = 0.0
+        if phase == KICK:
+            for k in range(dim):
+                v[a, k] += half * acc[a, k]
+        elif phase == DRIFT:
+            for k in range(dim):
+                step = dt * v[a, k]
+                x[a, k] += step
+                move2 += step * step
+        elif phase == PREDICT:
+            for k in range(dim):
+                x_start[a, k] = x[a, k]
+                v_start[a, k] = v[a, k]
+                step = half * v[a, k]
+                x[a, k] += step
+                v[a, k] += half * acc[a, k]
+                move2 += step * step
+            rho_start[a] = rho[a]
+            if continuity:
+                rho[a] += half * drho[a]
+        else:  # CORRECT
+            for k in range(dim):
+                v_half = v_start[a, k] + half * acc[a, k]
+                x_half = x_start[a, k] + half * v_half
+                v[a, k] = 2.0 * v_half - v_start[a, k]
+                new_x = 2.0 * x_half - x_start[a, k]
+                step = new_x - x[a, k]
+                x[a, k] = new_x
+                move2 += step * step
+            if continuity:
+                rho[a] = 2.0 * (rho_start[a] + half * drho[a]) - rho_start[a]
+        if move2 > largest_move2:
+            largest_move2 = move2
+            mover = a
+    return math.sqrt(largest_move2), mover
+
+
+@njit(cache=True)
+def fluid_time_step(acc, visc_max, kind, phys):
+    """dt = CFL min(dt_f, dt_cv) over fluid particles (Monaghan & Kos 1999; FORMULAS.md 7):
+    dt_f = min_a sqrt(h / |a_a|), dt_cv = min_a h / (c0 + visc_max_a). Returns (dt_f, dt_cv)."""
+    dim = acc.shape[1]
+    largest_acc2 = 0.0
+    largest_visc = 0.0
+    for a in range(acc.shape[0]):
+        if kind[a] != FLUID:
+            continue
+        a2 = 0.0
+        for k in range(dim):
+            a2 += acc[a, k] * acc[a, k]
+        if a2 > largest_acc2:
+            largest_acc2 = a2
+        if visc_max[a] > largest_visc:
+            largest_visc = visc_max[a]
+    dt_f = np.inf
+    if largest_acc2 > 0.0:
+        dt_f = math.sqrt(phys.h / math.sqrt(largest_acc2))
+    dt_cv = phys.h / (phys.c0 + largest_visc)
+    return dt_f, dt_cv
+
+
+def time_step(dt_f: float, dt_cv: float, dt_body: float, phys) -> float:
+    """dt = CFL min(dt_f, dt_cv, dt_body), capped by the viscous limit 0.125 h^2 / nu."""
+    dt = phys.cfl * min(dt_f, dt_cv, dt_body)
+    if phys.use_laminar_viscosity:
+        dt = min(dt, 0.125 * phys.h**2 / phys.nu)
+    return dt

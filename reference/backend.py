@@ -1,0 +1,150 @@
+"""The reference backend: the serial Numba stages behind the interface the driver calls.
+
+Float64 only. The stage methods keep the poster's names; each calls one Numba function of
+its own module. State lives in `self.particles` and `self.bodies` (host NumPy arrays).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..faults import MOVED_TOO_FAR, NO_FAULT
+from ..particles import Bodies, Particles
+from ..plan import StagePlan
+from ..scene import Parameters
+from . import advect as advect_module
+from .advect import PHASES, fluid_time_step, time_step
+from .body import body_time_step, move_body
+from .density import compute_density_pressure
+from .force import compute_force
+from .periodic import wrap_into_box
+from .physics import make_physics
+from .table import build_table, make_grid, n_cells, table_pairs
+from .watch import drop_outside, first_fault
+
+
+class ReferenceBackend:
+    name = "reference"
+    device = "CPU, one thread (Numba)"
+    read_interval = 1  # the host owns the state: it can look at every step
+
+    def __init__(self, particles: Particles, bodies: Bodies, params: Parameters,
+                 plan: StagePlan, domain, precision: str | None = None) -> None:
+        if precision not in (None, "float64"):
+            raise ValueError(
+                f"precision={precision!r} is not valid for the reference backend: "
+                "it runs float64 only (use backend='gpu' for float32)"
+            )
+        self.precision = "float64"
+        self.params = params
+        self.plan = plan
+        self.particles = particles.copy()
+        self.bodies = bodies.copy()
+        lo, hi = domain
+        self.grid = make_grid(lo, hi, params.support, params.periodic)
+        self.phys = make_physics(params, plan.has_walls, plan.has_bodies)
+        n, dim = self.particles.n, self.particles.dim
+        self.head = np.full(n_cells(self.grid), -1, np.int64)
+        self.next_in_cell = np.full(n, -1, np.int64)
+        self.cell_of = np.full(n, -1, np.int64)
+        self.drho = np.zeros(n)
+        self.acc = np.zeros((n, dim))
+        self.contact_acc = np.zeros((n, dim))
+        self.visc_max = np.zeros(n)
+        self.n_fluid_neighbours = np.zeros(n, np.int64)
+        self.x_start = np.zeros((n, dim))
+        self.v_start = np.zeros((n, dim))
+        self.rho_start = np.zeros(n)
+        nb = self.bodies.n
+        self.body_start = (np.zeros((nb, dim)), np.zeros((nb, dim)), np.zeros(nb),
+                           np.zeros((nb, 4)), np.zeros((nb, 3)))
+        self.lost = 0
+        self.fault = (NO_FAULT, -1)
+
+    # ------------------------------------------------------------------ stages
+    def build_table(self) -> None:
+        pt = self.particles
+        if self.grid.periodic.any():
+            wrap_into_box(pt.x, self.grid.periodic, self.grid.lo, self.grid.box_length)
+        outside = build_table(pt.x, pt.kind, self.grid, self.head, self.next_in_cell,
+                              self.cell_of)
+        if outside and self.params.on_leave == "drop":
+            self.lost += drop_outside(pt.x, pt.v, pt.kind, self.cell_of)
+
+    def compute_density_pressure(self, density_step: float = 0.0) -> None:
+        pt = self.particles
+        compute_density_pressure(pt.x, pt.v, pt.rho, pt.m, pt.kind, self.grid, self.head,
+                                 self.next_in_cell, self.cell_of, self.phys, density_step,
+                                 self.drho, pt.p, self.n_fluid_neighbours)
+
+    def compute_force(self) -> None:
+        pt = self.particles
+        compute_force(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
+                      pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
+                      self.next_in_cell, self.cell_of, self.phys, self.acc, self.contact_acc,
+                      self.visc_max)
+
+    def advect(self, phase: str, dt: float) -> None:
+        pt = self.particles
+        moved, mover = advect_module.advect(
+            PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
+            not self.phys.summation, self.x_start, self.v_start, self.rho_start)
+        if moved > self.grid.cell_size.min() and self.fault[0] == NO_FAULT:
+            self.fault = (MOVED_TOO_FAR, int(mover))
+
+    def move_body(self, phase: str, dt: float) -> None:
+        pt, bd = self.particles, self.bodies
+        move_body(PHASES[phase], dt, pt.x, pt.v, pt.m, self.acc, self.contact_acc, pt.kind,
+                  pt.body_id, pt.normal, pt.tangent1, pt.tangent2, bd.mass, bd.inertia,
+                  bd.center, bd.velocity, bd.angle, bd.quaternion, bd.omega, bd.fixed,
+                  bd.offset, bd.offset_normal, bd.offset_tangent1, bd.offset_tangent2,
+                  bd.force, bd.torque, bd.contact_force, bd.contact_torque,
+                  self.phys.gravity, *self.body_start)
+
+    # ------------------------------------------------------------------ the driver's view
+    def time_step(self) -> float:
+        dt_f, dt_cv = fluid_time_step(self.acc, self.visc_max, self.particles.kind, self.phys)
+        dt_body = np.inf
+        if self.plan.has_bodies:
+            bd = self.bodies
+            dt_body = body_time_step(bd.mass, bd.inertia, bd.quaternion, bd.force, bd.torque,
+                                     bd.contact_force, bd.contact_torque, self.phys.gravity,
+                                     bd.radius, bd.fixed, self.phys.h)
+        return time_step(dt_f, dt_cv, dt_body, self.phys)
+
+    def check(self) -> tuple[int, int]:
+        """(code, particle) of the first fault since the last check, or (NO_FAULT, -1)."""
+        if self.fault[0] != NO_FAULT:
+            return self.fault
+        pt = self.particles
+        code, particle = first_fault(pt.x, pt.v, pt.rho, pt.kind, self.cell_of,
+                                     self.params.rho0, self.params.density_band)
+        self.fault = (int(code), int(particle))
+        return self.fault
+
+    def state(self) -> tuple[Particles, Bodies]:
+        """Copies of the particles and bodies (host arrays)."""
+        return self.particles.copy(), self.bodies.copy()
+
+    def bodies_state(self) -> Bodies:
+        return self.bodies.copy()
+
+    def front_position(self) -> float:
+        """Surge front: the largest x among fluid particles with at least 3 fluid neighbours
+        inside the support (lone spray does not count); NaN if there is none."""
+        pt = self.particles
+        held = (pt.kind == 0) & (self.n_fluid_neighbours >= 3)
+        return float(pt.x[held, 0].max()) if held.any() else float("nan")
+
+    def fluid_neighbour_counts(self) -> np.ndarray:
+        return self.n_fluid_neighbours.copy()
+
+    def derivatives(self) -> dict[str, np.ndarray]:
+        """The last evaluation's rates (for tests and cross-backend comparison)."""
+        return {"drho": self.drho.copy(), "acc": self.acc.copy(),
+                "contact_acc": self.contact_acc.copy(), "visc_max": self.visc_max.copy()}
+
+    def neighbour_pairs(self) -> np.ndarray:
+        """(P, 2) ordered pairs within the support, found through the table."""
+        pt = self.particles
+        return table_pairs(pt.x, self.grid, self.head, self.next_in_cell, self.cell_of)

@@ -1,0 +1,89 @@
+"""compute_density_pressure: density (summation or continuity rate) and the Tait pressure.
+
+Only fluid particles carry SPH density; walls and bodies act through the repulsive force.
+"""
+
+import numpy as np
+from numba import njit
+
+from ..particles import FLUID
+from .kernels import kernel_dwdr, kernel_w
+from .periodic import pair_vector
+from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
+
+
+@njit(cache=True)
+def tait_pressure(rho, phys):
+    """p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994; FORMULAS.md 2)."""
+    return phys.B * ((rho / phys.rho0) ** phys.gamma - 1.0) + phys.p_background
+
+
+@njit(cache=True)
+def compute_density_pressure(
+    x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, density_step, drho, p,
+    n_fluid_neighbours,
+):
+    """Density and pressure of every fluid particle.
+
+    Inputs: x, v (N, d); rho, m (N,); kind (N,); the table (grid, head, next_in_cell,
+    cell_of); phys; density_step [s], the part of the step the new continuity rate still
+    has to carry the density (dt/2 after velocity Verlet's drift, 0 otherwise), applied
+    before the pressure so that the force sees p(rho) at the positions' time level.
+    Outputs: drho (N,) the continuity rate [kg/m^3/s] (continuity), or rho overwritten by
+    the summation (summation); p (N,) [Pa]; n_fluid_neighbours (N,) fluid neighbours inside
+    the support, self excluded.
+    """
+    dim = x.shape[1]
+    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
+    rab = np.empty(dim)
+    support2 = phys.support * phys.support
+    n = x.shape[0]
+    rho_new = np.empty(n) if phys.summation else rho
+    diffusion = phys.delta * phys.h * phys.c0
+    for a in range(n):
+        if kind[a] != FLUID or cell_of[a] < 0:
+            continue
+        # Summation: rho_a = sum_b m_b W_ab, self included (Monaghan 1992).
+        rho_sum = m[a] * kernel_w(phys.kernel_id, 0.0, phys.alpha_d)
+        rate = 0.0
+        count = 0
+        n_near = neighbour_cells(cell_of[a], grid, cells)
+        for c in range(n_near):
+            b = head[cells[c]]
+            while b >= 0:
+                if b != a and kind[b] == FLUID:
+                    r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                    if r2 < support2:
+                        r = np.sqrt(r2)
+                        q = r / phys.h
+                        count += 1
+                        if phys.summation:
+                            rho_sum += m[b] * kernel_w(phys.kernel_id, q, phys.alpha_d)
+                        else:
+                            # grad_a W_ab = dW/dr r_ab / r
+                            f = kernel_dwdr(phys.kernel_id, q, phys.alpha_d, phys.h) / r
+                            # continuity: drho_a/dt = sum_b m_b v_ab . grad_a W_ab
+                            vdotr = 0.0
+                            for k in range(dim):
+                                vdotr += (v[a, k] - v[b, k]) * rab[k]
+                            rate += m[b] * vdotr * f
+                            if phys.use_delta:
+                                # delta-SPH (Molteni & Colagrossi 2009):
+                                # + delta h c0 sum_b V_b 2 (rho_a - rho_b) r_ab . grad W / r^2
+                                rate += (
+                                    diffusion * (m[b] / rho[b])
+                                    * 2.0 * (rho[a] - rho[b]) * f
+                                )
+                b = next_in_cell[b]
+        n_fluid_neighbours[a] = count
+        if phys.summation:
+            rho_new[a] = rho_sum
+        else:
+            drho[a] = rate
+    for a in range(n):
+        if kind[a] == FLUID and cell_of[a] >= 0:
+            if phys.summation:
+                rho[a] = rho_new[a]
+            elif density_step != 0.0:
+                rho[a] += density_step * drho[a]
+            p[a] = tait_pressure(rho[a], phys)

@@ -1,0 +1,128 @@
+"""compute_force: the acceleration of every fluid particle and the reactions on body particles.
+
+Fluid particle a, over fluid neighbours b (Monaghan 1992; FORMULAS.md 4 and 11):
+    dv_a/dt = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab
+              + sum_b m_b 4 nu (r_ab . grad_a W_ab) / ((rho_a + rho_b)(r_ab^2 + eta^2)) v_ab
+              + sum_k m_k/(m_a + m_k) Gamma chi n_k   (walls and bodies, Monaghan 2005)
+              + g
+    Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2) if v_ab . r_ab < 0
+Body particle k, the reaction (m_k f_k = - m_a f_a, the poster's Newton's-law line) in `acc`
+and the contact with walls and other bodies through the same law in `contact_acc`.
+"""
+
+import numpy as np
+from numba import njit
+
+from ..particles import BODY, FLUID, WALL
+from .boundary import boundary_strength
+from .kernels import kernel_dwdr
+from .periodic import pair_vector
+from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
+
+
+@njit(cache=True)
+def compute_force(
+    x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
+    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
+):
+    """Accelerations from the state.
+
+    Inputs: x, v (N, d); rho, p, m (N,); kind, body_id (N,); the surface frame normal,
+    tangent1, tangent2 (N, d), spacing (N, 2), curved (N,); the table; phys.
+    Outputs: acc (N, d) [m/s^2] (fluid: total; body: reaction of the fluid); contact_acc
+    (N, d) (body: walls and other bodies); visc_max (N,) max_b |h v_ab.r_ab/(r^2+eta^2)|
+    [m/s] for the time step.
+    """
+    dim = x.shape[1]
+    n = x.shape[0]
+    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
+    rab = np.empty(dim)
+    rba = np.empty(dim)
+    support2 = phys.support * phys.support
+    h = phys.h
+    for a in range(n):
+        for k in range(dim):
+            acc[a, k] = 0.0
+            contact_acc[a, k] = 0.0
+        visc_max[a] = 0.0
+        if cell_of[a] < 0 or kind[a] == WALL:
+            continue
+        is_fluid = kind[a] == FLUID
+        if not is_fluid and not phys.use_bodies:
+            continue
+        pa_rho2 = p[a] / (rho[a] * rho[a])
+        n_near = neighbour_cells(cell_of[a], grid, cells)
+        for c in range(n_near):
+            b = head[cells[c]]
+            while b >= 0:
+                if b == a:
+                    b = next_in_cell[b]
+                    continue
+                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                if r2 >= support2:
+                    b = next_in_cell[b]
+                    continue
+                kb = kind[b]
+                if is_fluid and kb == FLUID:
+                    r = np.sqrt(r2)
+                    f = kernel_dwdr(phys.kernel_id, r / h, phys.alpha_d, h) / r
+                    vdotr = 0.0
+                    for k in range(dim):
+                        vdotr += (v[a, k] - v[b, k]) * rab[k]
+                    mu = h * vdotr / (r2 + phys.eta2)
+                    if abs(mu) > visc_max[a]:
+                        visc_max[a] = abs(mu)
+                    # pressure, with artificial viscosity on approach (Monaghan 1992)
+                    coeff = pa_rho2 + p[b] / (rho[b] * rho[b])
+                    if phys.use_artificial_viscosity and vdotr < 0.0:
+                        coeff += -phys.alpha * phys.c0 * mu / (0.5 * (rho[a] + rho[b]))
+                    scale = -m[b] * coeff * f
+                    for k in range(dim):
+                        acc[a, k] += scale * rab[k]
+                    if phys.use_laminar_viscosity:
+                        # Morris et al. (1997), Lo & Shao (2002): r_ab . grad W = f r^2
+                        lam = m[b] * 4.0 * phys.nu * f * r2 / (
+                            (rho[a] + rho[b]) * (r2 + phys.eta2)
+                        )
+                        for k in range(dim):
+                            acc[a, k] += lam * (v[a, k] - v[b, k])
+                elif is_fluid:
+                    if (kb == WALL and phys.use_walls) or (kb == BODY and phys.use_bodies):
+                        strength = boundary_strength(
+                            rab, b, normal, tangent1, tangent2, spacing, curved, h,
+                            phys.beta_wall,
+                        )
+                        if strength != 0.0:
+                            scale = m[b] / (m[a] + m[b]) * strength
+                            for k in range(dim):
+                                acc[a, k] += scale * normal[b, k]
+                elif kb == FLUID:
+                    # body particle a: minus the force its surface exerts on fluid particle b
+                    pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                    strength = boundary_strength(
+                        rba, a, normal, tangent1, tangent2, spacing, curved, h, phys.beta_wall
+                    )
+                    if strength != 0.0:
+                        scale = m[b] / (m[b] + m[a]) * strength
+                        for k in range(dim):
+                            acc[a, k] -= scale * normal[a, k]
+                elif (kb == WALL and phys.use_walls) or (kb == BODY and body_id[b] != body_id[a]):
+                    # body-wall and body-body contact, the same law both ways
+                    push = boundary_strength(
+                        rab, b, normal, tangent1, tangent2, spacing, curved, h, phys.beta_wall
+                    )
+                    scale = m[b] / (m[a] + m[b])
+                    for k in range(dim):
+                        contact_acc[a, k] += scale * push * normal[b, k]
+                    if kb == BODY:
+                        pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                        back = boundary_strength(
+                            rba, a, normal, tangent1, tangent2, spacing, curved, h,
+                            phys.beta_wall,
+                        )
+                        for k in range(dim):
+                            contact_acc[a, k] -= scale * back * normal[a, k]
+                b = next_in_cell[b]
+        if is_fluid and phys.use_gravity:
+            for k in range(dim):
+                acc[a, k] += phys.gravity[k]

@@ -1,0 +1,53 @@
+"""Smoothing kernels W(r, h) = alpha_d w(q), q = r/h, support 2h (FORMULAS.md section 1).
+
+Kernel ids: `WENDLAND` = Wendland (1995) C2, `CUBIC` = cubic spline (Monaghan & Lattanzio
+1985). `kernel_w` returns W [1/m^d]; `kernel_dwdr` returns dW/dr [1/m^(d+1)], so that
+grad_a W_ab = dW/dr * r_ab / r.
+"""
+
+import math
+
+from numba import njit
+
+WENDLAND, CUBIC = 0, 1
+KERNEL_IDS = {"wendland": WENDLAND, "cubic": CUBIC}
+
+
+@njit(cache=True)
+def kernel_norm(kernel_id, dim, h):
+    """alpha_d: 7/(4 pi h^2), 21/(16 pi h^3) (Wendland C2); 10/(7 pi h^2), 1/(pi h^3) (cubic)."""
+    if kernel_id == WENDLAND:
+        if dim == 2:
+            return 7.0 / (4.0 * math.pi * h * h)
+        return 21.0 / (16.0 * math.pi * h * h * h)
+    if dim == 2:
+        return 10.0 / (7.0 * math.pi * h * h)
+    return 1.0 / (math.pi * h * h * h)
+
+
+@njit(cache=True)
+def kernel_w(kernel_id, q, alpha_d):
+    """W = alpha_d w(q); Wendland w = (1 - q/2)^4 (2q + 1); cubic piecewise in q."""
+    if q >= 2.0:
+        return 0.0
+    if kernel_id == WENDLAND:
+        s = 1.0 - 0.5 * q
+        return alpha_d * s * s * s * s * (2.0 * q + 1.0)
+    if q < 1.0:
+        return alpha_d * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    s = 2.0 - q
+    return alpha_d * 0.25 * s * s * s
+
+
+@njit(cache=True)
+def kernel_dwdr(kernel_id, q, alpha_d, h):
+    """dW/dr = alpha_d w'(q) / h; Wendland w' = -5 q (1 - q/2)^3."""
+    if q >= 2.0:
+        return 0.0
+    if kernel_id == WENDLAND:
+        s = 1.0 - 0.5 * q
+        return alpha_d * (-5.0 * q * s * s * s) / h
+    if q < 1.0:
+        return alpha_d * (-3.0 * q + 2.25 * q * q) / h
+    s = 2.0 - q
+    return alpha_d * (-0.75 * s * s) / h

@@ -1,0 +1,70 @@
+"""The constants and switches every pair function reads, packed once per run.
+
+`Physics` is a NamedTuple so Numba passes it by value into the stages. The switches come
+from the stage plan (`twinsph.plan`): a term a scene does not need is never evaluated.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..scene import Parameters
+from .kernels import KERNEL_IDS, kernel_norm
+
+
+class Physics(NamedTuple):
+    dim: int
+    kernel_id: int
+    h: float  # smoothing length [m]
+    alpha_d: float  # kernel normalisation [1/m^d]
+    support: float  # 2h [m]
+    rho0: float
+    c0: float
+    gamma: float
+    B: float  # Tait stiffness c0^2 rho0 / gamma [Pa]
+    p_background: float
+    alpha: float  # artificial viscosity
+    nu: float  # laminar kinematic viscosity [m^2/s]
+    delta: float  # delta-SPH coefficient
+    eta2: float  # 0.01 h^2, keeps 1/(r^2 + eta^2) finite [m^2]
+    beta_wall: float  # 0.02 c0^2, Monaghan (2005) boundary strength [m^2/s^2]
+    gravity: np.ndarray  # (d,) [m/s^2]
+    cfl: float
+    summation: bool  # density by summation (else continuity)
+    use_delta: bool
+    use_artificial_viscosity: bool
+    use_laminar_viscosity: bool
+    use_walls: bool
+    use_bodies: bool
+    use_gravity: bool
+
+
+def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physics:
+    kernel_id = KERNEL_IDS[params.kernel]
+    gravity = np.asarray(params.gravity, dtype=np.float64)
+    return Physics(
+        dim=params.dim,
+        kernel_id=kernel_id,
+        h=params.h,
+        alpha_d=kernel_norm(kernel_id, params.dim, params.h),
+        support=params.support,
+        rho0=params.rho0,
+        c0=params.c0,
+        gamma=params.gamma,
+        B=params.B,
+        p_background=params.p_background,
+        alpha=params.alpha,
+        nu=params.nu,
+        delta=params.delta,
+        eta2=0.01 * params.h**2,
+        beta_wall=0.02 * params.c0**2,
+        gravity=gravity,
+        cfl=params.cfl,
+        summation=params.density_method == "summation",
+        use_delta=params.density_method == "continuity" and params.delta > 0,
+        use_artificial_viscosity=params.alpha > 0,
+        use_laminar_viscosity=params.nu > 0,
+        use_walls=has_walls,
+        use_bodies=has_bodies,
+        use_gravity=bool(np.any(gravity != 0.0)),
+    )

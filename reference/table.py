@@ -1,0 +1,205 @@
+"""build_table: the cell grid and its linked lists (the poster's serial hash table).
+
+The domain is cut into cells no smaller than the kernel support 2h, so every neighour of a
+particle lies in its own cell or one of the 3^d around it. A particle's cell hash is the
+index of its cell in the table, hash = (c_x * n_y + c_y) * n_z + c_z. Each cell holds a
+linked list: `head[hash]` is the first particle in the cell (-1 if empty) and
+`next_in_cell[i]` the particle after i (-1 at the end). Lists are built so that they run in
+ascending particle index, the order the GPU's stable sort by hash gives too.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..particles import LOST
+from .periodic import pair_vector
+
+MAX_NEIGHBOUR_CELLS = 27
+
+
+class Grid(NamedTuple):
+    lo: np.ndarray  # (d,) lower corner of the domain [m]
+    cell_size: np.ndarray  # (d,) cell edge per axis [m], >= support
+    shape: np.ndarray  # (d,) int64 cells per axis
+    periodic: np.ndarray  # (d,) int8, 1 on periodic axes
+    box_length: np.ndarray  # (d,) domain extent per axis [m]
+    support: float  # interaction radius 2h [m]
+
+
+def make_grid(lo, hi, support: float, periodic_axes=()) -> Grid:
+    """Cells of edge >= support over [lo, hi]; a periodic axis is cut into whole cells."""
+    lo = np.asarray(lo, dtype=np.float64)
+    hi = np.asarray(hi, dtype=np.float64)
+    dim = len(lo)
+    length = hi - lo
+    shape = np.zeros(dim, np.int64)
+    cell = np.zeros(dim)
+    periodic = np.zeros(dim, np.int8)
+    for axis in range(dim):
+        if axis in periodic_axes:
+            count = int(math.floor(length[axis] / support + 1e-12))
+            if count < 3:
+                raise ValueError(
+                    f"domain length {length[axis]!r} on periodic axis {axis} is not valid: "
+                    f"expected at least 3 kernel supports (3 x {support!r} m)"
+                )
+            periodic[axis] = 1
+            shape[axis] = count
+            cell[axis] = length[axis] / count
+        else:
+            shape[axis] = max(1, int(math.ceil(length[axis] / support)))
+            cell[axis] = support
+    return Grid(lo, cell, shape, periodic, length, float(support))
+
+
+def n_cells(grid: Grid) -> int:
+    return int(np.prod(grid.shape))
+
+
+@njit(cache=True)
+def cell_hash_of(x, i, grid):
+    """Hash of the cell holding particle i, or -1 if it lies outside the grid."""
+    dim = x.shape[1]
+    hash_ = 0
+    for k in range(dim):
+        s = (x[i, k] - grid.lo[k]) / grid.cell_size[k]
+        if not (s >= 0.0 and s < grid.shape[k]):  # also catches NaN
+            return -1
+        hash_ = hash_ * grid.shape[k] + int(s)
+    return hash_
+
+
+@njit(cache=True)
+def build_table(x, kind, grid, head, next_in_cell, cell_of):
+    """Fill the linked lists; returns how many active particles lie outside the grid.
+
+    x (N, d) positions, kind (N,) int8; outputs head (n_cells,), next_in_cell (N,),
+    cell_of (N,) hash of each particle's cell (-1: outside the grid, or lost).
+    """
+    head[:] = -1
+    outside = 0
+    for i in range(x.shape[0] - 1, -1, -1):  # backwards, so each list runs in index order
+        next_in_cell[i] = -1
+        if kind[i] == LOST:
+            cell_of[i] = -1
+            continue
+        h = cell_hash_of(x, i, grid)
+        cell_of[i] = h
+        if h < 0:
+            outside += 1
+            continue
+        next_in_cell[i] = head[h]
+        head[h] = i
+    return outside
+
+
+@njit(cache=True)
+def neighbour_cells(hash_, grid, out):
+    """The hashes of the 3^d cells around cell `hash_` (wrapped on periodic axes) into `out`;
+    returns how many there are. Order: offsets -1, 0, +1 per axis, first axis slowest."""
+    dim = grid.shape.shape[0]
+    centre = np.empty(3, np.int64)
+    rest = hash_
+    for k in range(dim - 1, -1, -1):
+        centre[k] = rest % grid.shape[k]
+        rest //= grid.shape[k]
+    count = 0
+    oz_range = 3 if dim == 3 else 1
+    for ox in range(3):
+        cx = centre[0] + ox - 1
+        if grid.periodic[0]:
+            cx %= grid.shape[0]
+        elif cx < 0 or cx >= grid.shape[0]:
+            continue
+        for oy in range(3):
+            cy = centre[1] + oy - 1
+            if grid.periodic[1]:
+                cy %= grid.shape[1]
+            elif cy < 0 or cy >= grid.shape[1]:
+                continue
+            for oz in range(oz_range):
+                if dim == 3:
+                    cz = centre[2] + oz - 1
+                    if grid.periodic[2]:
+                        cz %= grid.shape[2]
+                    elif cz < 0 or cz >= grid.shape[2]:
+                        continue
+                    out[count] = (cx * grid.shape[1] + cy) * grid.shape[2] + cz
+                else:
+                    out[count] = cx * grid.shape[1] + cy
+                count += 1
+    return count
+
+
+@njit(cache=True)
+def count_candidates(x, grid, head, next_in_cell, cell_of):
+    """Candidate pairs the table examines per particle (all particles in the 3^d cells)."""
+    out = np.zeros(x.shape[0], np.int64)
+    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
+    for a in range(x.shape[0]):
+        if cell_of[a] < 0:
+            continue
+        n_near = neighbour_cells(cell_of[a], grid, cells)
+        for c in range(n_near):
+            b = head[cells[c]]
+            while b >= 0:
+                out[a] += 1
+                b = next_in_cell[b]
+    return out
+
+
+@njit(cache=True)
+def table_pairs(x, grid, head, next_in_cell, cell_of):
+    """All ordered pairs (a, b), a != b, with r_ab < support, found through the table: (P, 2)."""
+    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
+    rab = np.empty(x.shape[1])
+    support2 = grid.support * grid.support
+    count = 0
+    for sweep in range(2):
+        if sweep == 1:
+            pairs = np.empty((count, 2), np.int64)
+            count = 0
+        for a in range(x.shape[0]):
+            if cell_of[a] < 0:
+                continue
+            n_near = neighbour_cells(cell_of[a], grid, cells)
+            for c in range(n_near):
+                b = head[cells[c]]
+                while b >= 0:
+                    if b != a:
+                        r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                        if r2 < support2:
+                            if sweep == 1:
+                                pairs[count, 0] = a
+                                pairs[count, 1] = b
+                            count += 1
+                    b = next_in_cell[b]
+    return pairs
+
+
+@njit(cache=True)
+def brute_force_pairs(x, active, periodic, box_length, support):
+    """All ordered pairs (a, b), a != b, with r_ab < support by checking every pair (tests)."""
+    n = x.shape[0]
+    rab = np.empty(x.shape[1])
+    support2 = support * support
+    count = 0
+    for sweep in range(2):
+        if sweep == 1:
+            pairs = np.empty((count, 2), np.int64)
+            count = 0
+        for a in range(n):
+            if not active[a]:
+                continue
+            for b in range(n):
+                if b == a or not active[b]:
+                    continue
+                if pair_vector(x, a, b, periodic, box_length, rab) < support2:
+                    if sweep == 1:
+                        pairs[count, 0] = a
+                        pairs[count, 1] = b
+                    count += 1
+    return pairs

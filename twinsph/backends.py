@@ -1,0 +1,48 @@
+"""Backend choice: 'reference' (Numba, serial, float64), 'gpu' (CuPy), or 'auto'."""
+
+from __future__ import annotations
+
+BACKENDS = ("auto", "reference", "gpu")
+
+
+def gpu_available() -> tuple[bool, str]:
+    """(True, device name) when CuPy imports and sees a CUDA device, else (False, reason)."""
+    try:
+        import cupy
+    except Exception as error:  # ImportError, or a CUDA library that fails to load
+        return False, f"CuPy is not importable ({type(error).__name__}: {error})"
+    try:
+        count = cupy.cuda.runtime.getDeviceCount()
+    except Exception as error:
+        return False, f"CuPy sees no CUDA device ({type(error).__name__}: {error})"
+    if count < 1:
+        return False, "CuPy sees no CUDA device"
+    props = cupy.cuda.runtime.getDeviceProperties(0)
+    name = props["name"]
+    return True, name.decode() if isinstance(name, bytes) else str(name)
+
+
+def resolve_backend(name: str) -> tuple[str, str]:
+    """The backend that will run and why: ('gpu' | 'reference', reason)."""
+    if name not in BACKENDS:
+        raise ValueError(f"backend={name!r} is not valid: expected one of {BACKENDS}")
+    if name == "reference":
+        return "reference", "asked for"
+    ok, detail = gpu_available()
+    if name == "gpu":
+        if not ok:
+            raise ValueError(f"backend='gpu' is not available: {detail}")
+        return "gpu", f"asked for; device {detail}"
+    if ok:
+        return "gpu", f"auto: CuPy sees {detail}"
+    return "reference", f"auto: no GPU ({detail})"
+
+
+def make_backend(name: str, particles, bodies, params, plan, domain, precision=None):
+    if name == "gpu":
+        from twinsph.gpu.backend import GpuBackend
+
+        return GpuBackend(particles, bodies, params, plan, domain, precision)
+    from twinsph.reference.backend import ReferenceBackend
+
+    return ReferenceBackend(particles, bodies, params, plan, domain, precision)

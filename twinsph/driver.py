@@ -1,0 +1,235 @@
+"""The driver: set a scene up, run the time loop through the stage interface, record.
+
+The driver knows a backend only through its stages (`build_table`,
+`compute_density_pressure`, `compute_force`, `advect`, `move_body`) and a few read-outs
+(`time_step`, `check`, `state`). The integrator's phases are spelled out once, here, for
+both backends.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .backends import make_backend, resolve_backend
+from .faults import NO_FAULT, SimulationFault
+from .geometry import build_particles, default_domain
+from .particles import FLUID, Particles
+from .plan import STAGES, StagePlan, make_plan
+from .recorder import Recorder
+from .scene import Parameters, Scene
+
+
+@dataclass
+class SimulationResult:
+    """What a run returns. Arrays are NumPy, SI units."""
+
+    x: np.ndarray
+    v: np.ndarray
+    rho: np.ndarray
+    p: np.ndarray
+    kind: np.ndarray
+    body_id: np.ndarray
+    bodies: dict[str, np.ndarray]  # per-body time series, see `Recorder`
+    front: dict[str, np.ndarray]  # {"t": (S,), "x": (S,)} surge front, if the scene has one
+    steps: int
+    t: float
+    wall_time: float
+    stage_times: dict[str, float]
+    plan: StagePlan
+    params: Parameters
+    backend: str
+    precision: str
+    device: str
+    lost: int
+    particle_counts: dict[str, int] = field(default_factory=dict)
+    out: Path | None = None
+
+
+def _validate_layout(particles: Particles, params: Parameters, domain) -> None:
+    if particles.count(FLUID) == 0 and particles.n == 0:
+        raise ValueError("scene has no particles: add a fluid box, fluid particles or a body")
+    lo, hi = (np.asarray(b) for b in domain)
+    inside = np.all((particles.x >= lo) & (particles.x < hi), axis=1)
+    if not inside.all():
+        first = int(np.flatnonzero(~inside)[0])
+        raise ValueError(
+            f"particle {first} at {particles.x[first].tolist()} is outside the domain "
+            f"{lo.tolist()} .. {hi.tolist()}: widen 'domain' or move the shapes"
+        )
+    if params.periodic and (particles.kind != FLUID).any():
+        raise ValueError(
+            f"periodic={params.periodic!r} with walls or bodies is not supported: "
+            "periodic scenes hold fluid only"
+        )
+
+
+class Simulation:
+    """A scene made ready to run on one backend; `run` advances it to t_end."""
+
+    def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None):
+        self.scene = scene
+        self.params = scene.resolve()
+        particles, bodies = build_particles(scene, self.params)
+        self.domain = default_domain(particles, self.params)
+        _validate_layout(particles, self.params, self.domain)
+        self.plan = make_plan(self.params, particles)
+        self.backend_name, self.backend_reason = resolve_backend(backend)
+        self.backend = make_backend(self.backend_name, particles, bodies, self.params,
+                                    self.plan, self.domain, precision)
+        self.particle_counts = {
+            "total": particles.n,
+            "fluid": particles.count(FLUID),
+            "wall": int(np.count_nonzero(particles.kind == 1)),
+            "body": int(np.count_nonzero(particles.kind == 2)),
+        }
+        self.stage_times = {s: 0.0 for s in STAGES}
+        self.t = 0.0
+        self.steps = 0
+        self.dt = math.nan
+        self._evaluate()
+        if self.plan.has_bodies:
+            self._stage("move_body", "forces_only", 0.0)
+        self._check()
+        self.dt = self.backend.time_step()
+
+    # ----------------------------------------------------------------- one step
+    def _stage(self, name: str, *args) -> None:
+        start = time.perf_counter()
+        getattr(self.backend, name)(*args)
+        self.stage_times[name] += time.perf_counter() - start
+
+    def _evaluate(self, density_step: float = 0.0) -> None:
+        self._stage("build_table")
+        self._stage("compute_density_pressure", density_step)
+        self._stage("compute_force")
+
+    def _update(self, phase: str, dt: float) -> None:
+        self._stage("advect", phase, dt)
+        if self.plan.has_bodies:
+            self._stage("move_body", phase, dt)
+
+    def step(self) -> None:
+        """One full time step (one or two force evaluations, by the integrator)."""
+        dt = self.dt
+        if self.plan.integrator == "verlet":
+            self._update("kick", dt)
+            if self.plan.density_method == "continuity":
+                self._stage("compute_density_pressure", 0.5 * dt)
+            self._update("drift", dt)
+            self._evaluate(density_step=0.5 * dt)
+            self._update("kick", dt)
+        else:
+            self._update("predict", dt)
+            self._evaluate()
+            self._update("correct", dt)
+            self._evaluate()
+            if self.plan.has_bodies:
+                self._stage("move_body", "forces_only", 0.0)
+        self.t += dt
+        self.steps += 1
+        self.dt = self.backend.time_step()
+
+    def _check(self) -> None:
+        code, particle = self.backend.check()
+        if code != NO_FAULT:
+            raise SimulationFault(code, self.steps, self.t, particle)
+
+    # ----------------------------------------------------------------- the loop
+    def run(self, t_end: float, recorder: Recorder | None = None, progress: bool = True,
+            max_steps: int | None = None) -> None:
+        """Advance to t >= t_end (or max_steps more steps), sampling into `recorder`."""
+        if not (isinstance(t_end, int | float) and math.isfinite(t_end) and t_end >= 0):
+            raise ValueError(f"t_end={t_end!r} is not valid: expected a finite time >= 0 [s]")
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=t_end, unit="s", unit_scale=False, desc="simulated time",
+                       bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s [{elapsed}<{remaining}]"
+                       "{postfix}")
+        start_steps = self.steps
+        wall_start = time.perf_counter()
+        if recorder is not None:
+            recorder.sample(self, force=True)
+        try:
+            while self.t < t_end and (max_steps is None or self.steps - start_steps < max_steps):
+                self.step()
+                self._check()
+                if recorder is not None:
+                    recorder.sample(self)
+                if bar is not None and (self.steps % 20 == 0 or self.t >= t_end):
+                    bar.n = min(self.t, t_end)
+                    elapsed = time.perf_counter() - wall_start
+                    bar.set_postfix_str(
+                        f"N={self.particle_counts['total']} step={self.steps} "
+                        f"{(self.steps - start_steps) / max(elapsed, 1e-9):.0f} steps/s",
+                        refresh=False,
+                    )
+                    bar.refresh()
+        finally:
+            if bar is not None:
+                bar.close()
+        if recorder is not None:
+            recorder.sample(self, force=True)
+
+    def result(self, recorder: Recorder | None, wall_time: float, out: Path | None):
+        particles, _ = self.backend.state()
+        rec = recorder or Recorder(self)
+        return SimulationResult(
+            x=particles.x, v=particles.v, rho=particles.rho, p=particles.p,
+            kind=particles.kind, body_id=particles.body_id,
+            bodies=rec.body_series(), front=rec.front_series(),
+            steps=self.steps, t=self.t, wall_time=wall_time,
+            stage_times=dict(self.stage_times), plan=self.plan, params=self.params,
+            backend=self.backend_name, precision=self.backend.precision,
+            device=self.backend.device, lost=getattr(self.backend, "lost", 0),
+            particle_counts=dict(self.particle_counts), out=out,
+        )
+
+
+def simulate(
+    scene: Scene,
+    backend: str = "auto",
+    t_end: float = 1.0,
+    precision: str | None = None,
+    out: str | Path | None = None,
+    progress: bool = True,
+    output_interval: float | None = None,
+    sample_interval: float | None = None,
+    max_steps: int | None = None,
+    case: str | None = None,
+    case_params: dict | None = None,
+) -> SimulationResult:
+    """Run `scene` to `t_end` seconds on `backend` ('auto', 'reference', 'gpu').
+
+    With `out`, writes snapshots (`.npz`, every `output_interval` s of simulated time,
+    default t_end/20) and `run.json` there. Time series (bodies, surge front) are sampled
+    every `sample_interval` s (default t_end/200). Returns a `SimulationResult`.
+    """
+    from .output import RunWriter
+
+    sim = Simulation(scene, backend=backend, precision=precision)
+    recorder = Recorder(sim, sample_interval=sample_interval or max(t_end, 1e-12) / 200)
+    writer = None
+    if out is not None:
+        writer = RunWriter(Path(out), sim, case=case, case_params=case_params,
+                           output_interval=output_interval or max(t_end, 1e-12) / 20)
+        recorder.on_sample = writer.maybe_snapshot
+    wall_start = time.perf_counter()
+    try:
+        sim.run(t_end, recorder=recorder, progress=progress, max_steps=max_steps)
+    except (SimulationFault, KeyboardInterrupt) as stop:
+        if writer is not None:
+            writer.finish(sim, recorder, time.perf_counter() - wall_start, stopped=str(stop)
+                          or type(stop).__name__)
+        raise
+    wall = time.perf_counter() - wall_start
+    if writer is not None:
+        writer.finish(sim, recorder, wall)
+    return sim.result(recorder, wall, Path(out) if out is not None else None)
+

@@ -1,0 +1,148 @@
+"""Run outputs: snapshots (`snapshots/snap_NNNNN.npz`), time series and `run.json`."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+
+SNAPSHOT_FIELDS = ("x", "v", "rho", "p", "kind", "body_id")
+
+
+def git_commit() -> str:
+    """The commit of the checkout twinsph runs from, or 'unknown' (installed from a wheel)."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
+                             text=True, timeout=5, check=True)
+        return out.stdout.strip()
+    except Exception:
+        return "unknown"
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write to a temporary file in the same folder, then rename over `path`."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def versions() -> dict[str, str]:
+    import numba
+
+    return {"twinsph": __version__, "numpy": np.__version__, "numba": numba.__version__,
+            "python": platform.python_version()}
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return str(value)
+    return value
+
+
+class RunWriter:
+    """Writes a run's snapshots at a fixed simulated-time interval, then its run.json."""
+
+    def __init__(self, out: Path, sim, case: str | None, case_params: dict | None,
+                 output_interval: float) -> None:
+        if not (output_interval > 0):
+            raise ValueError(f"output_interval={output_interval!r} is not valid: expected > 0 s")
+        self.out = out
+        self.case = case
+        self.case_params = case_params or {}
+        self.output_interval = output_interval
+        self.next_output = 0.0
+        self.snapshots: list[dict] = []
+        (out / "snapshots").mkdir(parents=True, exist_ok=True)
+
+    def maybe_snapshot(self, sim, sampled: bool = False) -> None:
+        if sim.t + 1e-12 * max(1.0, sim.t) < self.next_output:
+            return
+        self.write_snapshot(sim)
+        while self.next_output <= sim.t:
+            self.next_output += self.output_interval
+
+    def write_snapshot(self, sim) -> Path:
+        particles, _ = sim.backend.state()
+        index = len(self.snapshots)
+        path = self.out / "snapshots" / f"snap_{index:05d}.npz"
+        import io
+
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, t=sim.t, step=sim.steps,
+                            **{f: getattr(particles, f) for f in SNAPSHOT_FIELDS})
+        atomic_write_bytes(path, buffer.getvalue())
+        self.snapshots.append({"index": index, "t": sim.t, "step": sim.steps,
+                               "file": str(path.relative_to(self.out))})
+        return path
+
+    def finish(self, sim, recorder, wall_time: float, stopped: str | None = None) -> None:
+        if not self.snapshots or self.snapshots[-1]["step"] != sim.steps:
+            if stopped is None:
+                self.write_snapshot(sim)
+        series = {}
+        front = recorder.front_series()
+        if front:
+            np.savetxt(self.out / "front.csv", np.column_stack([front["t"], front["x"]]),
+                       delimiter=",", header="t [s],front x [m]", comments="")
+            series["front"] = "front.csv"
+        bodies = recorder.body_series()
+        if bodies:
+            import io
+
+            buffer = io.BytesIO()
+            np.savez(buffer, **bodies)
+            atomic_write_bytes(self.out / "bodies.npz", buffer.getvalue())
+            series["bodies"] = "bodies.npz"
+        record = {
+            "case": self.case,
+            "case_parameters": self.case_params,
+            "parameters": sim.params.as_dict(),
+            "dx": sim.scene.dx,
+            "dim": sim.scene.dim,
+            "backend": sim.backend_name,
+            "backend_reason": sim.backend_reason,
+            "precision": sim.backend.precision,
+            "device": sim.backend.device,
+            "particle_counts": sim.particle_counts,
+            "particles_lost": getattr(sim.backend, "lost", 0),
+            "steps": sim.steps,
+            "simulated_time": sim.t,
+            "wall_time_s": wall_time,
+            "ns_per_particle_step": (1e9 * wall_time / max(1, sim.steps)
+                                     / max(1, sim.particle_counts["total"])),
+            "stage_times_s": sim.stage_times,
+            "stage_plan": sim.plan.as_dict(),
+            "domain": [list(map(float, b)) for b in sim.domain],
+            "output_interval": self.output_interval,
+            "snapshots": self.snapshots,
+            "series": series,
+            "stopped": stopped,
+            "versions": versions(),
+            "git_commit": git_commit(),
+        }
+        text = json.dumps(_jsonable(record), indent=2)
+        atomic_write_bytes(self.out / "run.json", text.encode())

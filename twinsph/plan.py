@@ -1,0 +1,84 @@
+"""The stage plan: which stages and terms a scene runs, built once before the time loop.
+
+A scene with no body runs no `move_body` and no reaction sums; with no walls, no wall force;
+with zero gravity, no gravity term. Both backends take their switches from the plan (the
+reference as Numba flags, the GPU as compile-time defines), so the plan is what runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .particles import BODY, WALL, Particles
+from .scene import Parameters
+
+STAGES = ("build_table", "compute_density_pressure", "compute_force", "advect", "move_body")
+
+
+@dataclass(frozen=True)
+class StagePlan:
+    dim: int
+    integrator: str
+    density_method: str
+    has_walls: bool
+    has_bodies: bool
+    terms: dict[str, list[str]] = field(default_factory=dict)
+
+    @property
+    def stages(self) -> tuple[str, ...]:
+        return tuple(s for s in STAGES if s != "move_body" or self.has_bodies)
+
+    @property
+    def evaluations_per_step(self) -> int:
+        return 2 if self.integrator == "predictor-corrector" else 1
+
+    def as_dict(self) -> dict:
+        return {
+            "stages": list(self.stages),
+            "terms": {k: list(v) for k, v in self.terms.items()},
+            "integrator": self.integrator,
+            "force_evaluations_per_step": self.evaluations_per_step,
+        }
+
+    def describe(self) -> str:
+        lines = [f"stage plan ({self.dim}D, {self.integrator}, "
+                 f"{self.evaluations_per_step} force evaluation(s) per step):"]
+        for stage in self.stages:
+            terms = self.terms.get(stage, [])
+            lines.append(f"  {stage}: " + (", ".join(terms) if terms else "-"))
+        return "\n".join(lines)
+
+
+def make_plan(params: Parameters, particles: Particles) -> StagePlan:
+    has_walls = particles.count(WALL) > 0
+    has_bodies = particles.count(BODY) > 0
+    density_terms = [f"density by {params.density_method}"]
+    if params.density_method == "continuity" and params.delta > 0:
+        density_terms.append(f"delta-SPH (Molteni & Colagrossi 2009, delta={params.delta})")
+    density_terms.append("Tait pressure")
+    force_terms = ["pressure gradient (symmetric)"]
+    if params.alpha > 0:
+        force_terms.append(f"artificial viscosity (Monaghan 1992, alpha={params.alpha})")
+    if params.nu > 0:
+        force_terms.append(f"laminar viscosity (Morris et al. 1997, nu={params.nu})")
+    if has_walls:
+        force_terms.append("wall repulsion (Monaghan 2005)")
+    if has_bodies:
+        force_terms.append("body repulsion and reaction (Monaghan 2005)")
+        if has_walls:
+            force_terms.append("body-wall contact")
+    if any(g != 0.0 for g in params.gravity):
+        force_terms.append("gravity")
+    table_terms = ["cell hash", "linked lists / sort by hash"]
+    if params.periodic:
+        table_terms.append(f"periodic axes {list(params.periodic)} (minimum image)")
+    terms = {
+        "build_table": table_terms,
+        "compute_density_pressure": density_terms,
+        "compute_force": force_terms,
+        "advect": [params.integrator, "Monaghan & Kos (1999) adaptive time step"],
+    }
+    if has_bodies:
+        terms["move_body"] = ["force and torque sums", "rigid update"]
+    return StagePlan(params.dim, params.integrator, params.density_method, has_walls,
+                     has_bodies, terms)

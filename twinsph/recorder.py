@@ -1,0 +1,66 @@
+"""Time series sampled during a run: per-body trajectories and the surge front."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+
+class Recorder:
+    """Samples the run every `sample_interval` seconds of simulated time.
+
+    Body series (arrays with a leading time axis of S samples, nb bodies): t (S,),
+    center, velocity (S, nb, d), angle (S, nb) (2D), quaternion (S, nb, 4) (3D),
+    omega (S, nb, 3) body frame, force, contact_force (S, nb, d) and torque,
+    contact_torque (S, nb, 3); the hydrodynamic force and torque are those of the fluid.
+    Front series: t (S,), x (S,) [m].
+    """
+
+    def __init__(self, sim, sample_interval: float = np.inf) -> None:
+        self.sim = sim
+        self.sample_interval = sample_interval
+        self.next_time = 0.0
+        self.times: list[float] = []
+        self.fronts: list[float] = []
+        self.body_rows: list[dict[str, np.ndarray]] = []
+        self.on_sample: Callable | None = None
+        self.has_front = sim.particle_counts["fluid"] > 0 and any(
+            g != 0.0 for g in sim.params.gravity
+        )
+
+    def sample(self, sim, force: bool = False) -> None:
+        if not force and sim.t < self.next_time:
+            if self.on_sample is not None:
+                self.on_sample(sim, sampled=False)
+            return
+        if self.times and self.times[-1] == sim.t:
+            return
+        self.times.append(sim.t)
+        while self.next_time <= sim.t:
+            self.next_time += self.sample_interval
+        if self.has_front:
+            self.fronts.append(sim.backend.front_position())
+        if sim.plan.has_bodies:
+            bd = sim.backend.bodies_state()
+            self.body_rows.append({
+                "center": bd.center, "velocity": bd.velocity, "angle": bd.angle,
+                "quaternion": bd.quaternion, "omega": bd.omega, "force": bd.force,
+                "torque": bd.torque, "contact_force": bd.contact_force,
+                "contact_torque": bd.contact_torque,
+            })
+        if self.on_sample is not None:
+            self.on_sample(sim, sampled=True)
+
+    def body_series(self) -> dict[str, np.ndarray]:
+        if not self.body_rows:
+            return {}
+        out = {"t": np.asarray(self.times)}
+        for key in self.body_rows[0]:
+            out[key] = np.stack([row[key] for row in self.body_rows])
+        return out
+
+    def front_series(self) -> dict[str, np.ndarray]:
+        if not self.has_front:
+            return {}
+        return {"t": np.asarray(self.times), "x": np.asarray(self.fronts)}

@@ -1,0 +1,410 @@
+"""The scene model: what a user builds, checked field by field, in SI units.
+
+Everything here is in SI units: metres, seconds, kilograms, pascals. The vertical axis is y
+in 2D and in 3D (gravity points along -y by default); in 3D z is the second horizontal axis.
+
+A `Scene` collects fluid boxes, tanks and rigid bodies plus the scheme's parameters. Each
+parameter has a physical default derived from the scene (see `PARAMETER_DOCS`), may be
+overridden in the constructor or with `Scene.set`, and is checked when it is set: a bad value
+raises `ValueError` naming the field, the value and what is valid. `Scene.resolve()` turns
+the defaults into numbers; `twinsph.geometry.build_particles` turns the shapes into particles.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+KERNELS = ("wendland", "cubic")
+DENSITY_METHODS = ("continuity", "summation")
+INTEGRATORS = ("verlet", "predictor-corrector")
+ON_LEAVE = ("stop", "drop")
+BODY_SHAPES = {2: ("circle", "rectangle"), 3: ("sphere", "box")}
+
+#: Default h/dx per kernel (issue 2): Wendland C2 1.5, cubic spline 1.3.
+DEFAULT_H_OVER_DX = {"wendland": 1.5, "cubic": 1.3}
+
+#: Every scheme parameter, its default and where the default comes from.
+PARAMETER_DOCS: dict[str, str] = {
+    "rho0": "reference density [kg/m^3]; default 1000 (water)",
+    "u_ref": "speed scale [m/s] (vortex speed, entry speed); default 0",
+    "c0": "numerical sound speed [m/s]; default 10 x max(sqrt(2 |g| H), u_ref), H = fluid height",
+    "gamma": "Tait exponent; default 7 (water, Monaghan 1994)",
+    "p_background": "background pressure added by the equation of state [Pa]; default 0",
+    "kernel": "smoothing kernel, 'wendland' (C2, default) or 'cubic' (spline)",
+    "h_over_dx": "smoothing length over particle spacing; default 1.5 (Wendland) or 1.3 (cubic)",
+    "alpha": "Monaghan artificial viscosity; default 0.02, or 0 when laminar nu > 0",
+    "nu": "laminar kinematic viscosity [m^2/s] (Morris et al. 1997); default 0",
+    "density_method": "'continuity' (default) or 'summation'",
+    "delta": "delta-SPH coefficient (Molteni & Colagrossi 2009); default 0.1, 0 turns it off",
+    "integrator": "'verlet' (kick-drift-kick, default) or 'predictor-corrector' (SPHysics)",
+    "gravity": "gravity vector [m/s^2]; default (0, -9.81) or (0, -9.81, 0)",
+    "cfl": "Courant number of the Monaghan & Kos (1999) time step; default 0.2",
+    "periodic": "periodic axes, e.g. (0, 1); default none (needs domain bounds on those axes)",
+    "domain": "domain bounds (lo, hi) [m]; default the particles' bounding box with a margin",
+    "on_leave": "what happens to a particle leaving the domain: 'stop' (default) or 'drop'",
+    "density_band": "largest allowed |rho/rho0 - 1| before the run stops; default 0.5",
+}
+
+
+def _fail(name: str, value: Any, valid: str) -> ValueError:
+    return ValueError(f"{name}={value!r} is not valid: {valid}")
+
+
+def _finite(name: str, value: Any) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise _fail(name, value, "expected a real number") from None
+    if not math.isfinite(number):
+        raise _fail(name, value, "expected a finite number")
+    return number
+
+
+def _positive(name: str, value: Any) -> float:
+    number = _finite(name, value)
+    if number <= 0:
+        raise _fail(name, value, "expected a number > 0")
+    return number
+
+
+def _non_negative(name: str, value: Any) -> float:
+    number = _finite(name, value)
+    if number < 0:
+        raise _fail(name, value, "expected a number >= 0")
+    return number
+
+
+def _vector(name: str, value: Any, dim: int) -> tuple[float, ...]:
+    try:
+        items = tuple(value)
+    except TypeError:
+        raise _fail(name, value, f"expected {dim} numbers") from None
+    if len(items) != dim:
+        raise _fail(name, value, f"expected {dim} numbers for a {dim}D scene")
+    return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(items))
+
+
+def _choice(name: str, value: Any, options: tuple[str, ...]) -> str:
+    if value not in options:
+        raise _fail(name, value, "expected one of " + ", ".join(repr(o) for o in options))
+    return value
+
+
+def _box(name: str, lo: Any, hi: Any, dim: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    lo_v, hi_v = _vector(f"{name}.lo", lo, dim), _vector(f"{name}.hi", hi, dim)
+    for axis in range(dim):
+        if hi_v[axis] <= lo_v[axis]:
+            raise _fail(f"{name}.hi[{axis}]", hi_v[axis], f"expected > lo[{axis}] = {lo_v[axis]}")
+    return lo_v, hi_v
+
+
+@dataclass(frozen=True)
+class FluidBox:
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    velocity: tuple[float, ...]
+    hydrostatic: bool
+
+
+@dataclass(frozen=True)
+class FluidParticles:
+    """Fluid placed particle by particle (lattices with a velocity field, tests)."""
+
+    x: Any
+    v: Any
+
+
+@dataclass(frozen=True)
+class Tank:
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class BodySpec:
+    shape: str
+    center: tuple[float, ...]
+    size: tuple[float, ...]  # (radius,) for circle/sphere; side lengths for rectangle/box
+    density: float
+    velocity: tuple[float, ...]
+    angular_velocity: tuple[float, ...]  # (omega_z,) in 2D, lab-frame vector in 3D
+    fixed: bool
+
+
+class Scene:
+    """A scene: particles' shapes plus the scheme's parameters (SI units).
+
+    Parameters
+    ----------
+    dim : 2 or 3.
+    dx : fluid particle spacing [m].
+    **params : any of `PARAMETER_DOCS`; omitted ones take their documented defaults.
+    """
+
+    def __init__(self, dim: int, dx: float, **params: Any) -> None:
+        if dim not in (2, 3):
+            raise _fail("dim", dim, "expected 2 or 3")
+        self.dim = int(dim)
+        self.dx = _positive("dx", dx)
+        self.fluid_boxes, self.fluid_particles, self.tanks, self.bodies = [], [], [], []
+        self._params = {}
+        for name, value in params.items():
+            self.set(name, value)
+
+    # ----------------------------------------------------------------- parameters
+    def set(self, name: str, value: Any) -> None:
+        """Set one scheme parameter, checked at once (ValueError names field and value)."""
+        if name not in PARAMETER_DOCS:
+            raise _fail("parameter", name, "expected one of " + ", ".join(PARAMETER_DOCS))
+        self._params[name] = self._check(name, value)
+
+    def _check(self, name: str, value: Any) -> Any:
+        if value is None and name in ("c0", "h_over_dx", "alpha", "gravity", "domain"):
+            return None  # None means: take the derived default
+        if name in ("rho0", "c0", "h_over_dx", "cfl"):
+            number = _positive(name, value)
+            if name == "cfl" and number > 1.0:
+                raise _fail(name, value, "expected 0 < cfl <= 1")
+            if name == "h_over_dx" and not 1.0 <= number <= 3.0:
+                raise _fail(name, value, "expected 1 <= h_over_dx <= 3")
+            return number
+        if name in ("u_ref", "p_background", "alpha", "nu", "delta"):
+            number = _non_negative(name, value)
+            if name == "delta" and number > 1.0:
+                raise _fail(name, value, "expected 0 <= delta <= 1")
+            return number
+        if name == "gamma":
+            number = _finite(name, value)
+            if number < 1.0:
+                raise _fail(name, value, "expected gamma >= 1")
+            return number
+        if name == "density_band":
+            number = _positive(name, value)
+            if number >= 1.0:
+                raise _fail(name, value, "expected 0 < density_band < 1")
+            return number
+        if name == "kernel":
+            return _choice(name, value, KERNELS)
+        if name == "density_method":
+            return _choice(name, value, DENSITY_METHODS)
+        if name == "integrator":
+            return _choice(name, value, INTEGRATORS)
+        if name == "on_leave":
+            return _choice(name, value, ON_LEAVE)
+        if name == "gravity":
+            return _vector(name, value, self.dim)
+        if name == "periodic":
+            axes = tuple(value) if not isinstance(value, int) else (value,)
+            for axis in axes:
+                if axis not in range(self.dim):
+                    raise _fail(name, value, f"expected axes among {tuple(range(self.dim))}")
+            if len(set(axes)) != len(axes):
+                raise _fail(name, value, "expected each axis at most once")
+            return tuple(sorted(int(a) for a in axes))
+        if name == "domain":
+            try:
+                lo, hi = value
+            except (TypeError, ValueError):
+                raise _fail(name, value, "expected a pair (lo, hi) of points") from None
+            return _box(name, lo, hi, self.dim)
+        raise AssertionError(name)  # pragma: no cover
+
+    # ----------------------------------------------------------------- shapes
+    def add_fluid_box(
+        self, lo, hi, *, velocity=None, hydrostatic: bool = False
+    ) -> Scene:
+        """Fill the box [lo, hi] with fluid particles on a lattice of spacing dx.
+
+        Particles sit at lo + (i + 1/2) dx. `hydrostatic=True` starts them with the density
+        of still water below the box's top (FORMULAS.md section 3), so the column starts in
+        equilibrium under gravity.
+        """
+        lo_v, hi_v = _box("fluid_box", lo, hi, self.dim)
+        vel = _vector("fluid_box.velocity", velocity or (0.0,) * self.dim, self.dim)
+        self.fluid_boxes.append(FluidBox(lo_v, hi_v, vel, bool(hydrostatic)))
+        return self
+
+    def add_fluid_particles(self, x, v) -> Scene:
+        """Add fluid particles at given positions `x` (n, dim) with velocities `v` (n, dim)."""
+        import numpy as np
+
+        x_arr = np.asarray(x, dtype=np.float64)
+        v_arr = np.asarray(v, dtype=np.float64)
+        if x_arr.ndim != 2 or x_arr.shape[1] != self.dim:
+            raise _fail("fluid_particles.x", x_arr.shape, f"expected shape (n, {self.dim})")
+        if v_arr.shape != x_arr.shape:
+            raise _fail("fluid_particles.v", v_arr.shape, f"expected shape {x_arr.shape}")
+        if not (np.isfinite(x_arr).all() and np.isfinite(v_arr).all()):
+            raise _fail("fluid_particles", "NaN/Inf", "expected finite positions and velocities")
+        self.fluid_particles.append(FluidParticles(x_arr, v_arr))
+        return self
+
+    def add_tank(self, lo, hi) -> Scene:
+        """An open-top box of wall particles: floor at lo[1], side walls at lo/hi of the others.
+
+        Wall particles carry unit normals pointing into the tank.
+        """
+        lo_v, hi_v = _box("tank", lo, hi, self.dim)
+        self.tanks.append(Tank(lo_v, hi_v))
+        return self
+
+    def add_body(
+        self,
+        shape: str,
+        center,
+        size_or_radius,
+        *,
+        density: float | None = None,
+        mass: float | None = None,
+        velocity=None,
+        angular_velocity=None,
+        fixed: bool = False,
+    ) -> Scene:
+        """A rigid body of particles on its surface: 'circle'/'rectangle' (2D), 'sphere'/'box' (3D).
+
+        `size_or_radius` is the radius of a circle or sphere, or the side lengths of a
+        rectangle or box. Give the solid's `density` [kg/m^3] or its `mass` [kg] (per metre of
+        depth in 2D). `angular_velocity` is omega_z in 2D and a lab-frame vector in 3D.
+        `fixed=True` holds the body still; its force and torque are still reported.
+        """
+        _choice("body.shape", shape, BODY_SHAPES[self.dim])
+        centre = _vector("body.center", center, self.dim)
+        if shape in ("circle", "sphere"):
+            size = (_positive("body.radius", size_or_radius),)
+        else:
+            size = tuple(
+                _positive(f"body.size[{i}]", s)
+                for i, s in enumerate(_vector("body.size", size_or_radius, self.dim))
+            )
+        if (density is None) == (mass is None):
+            raise _fail("body.density/mass", (density, mass), "give exactly one of the two")
+        volume = body_volume(shape, size)
+        rho_body = _positive("body.density", density) if density is not None else (
+            _positive("body.mass", mass) / volume
+        )
+        vel = _vector("body.velocity", velocity or (0.0,) * self.dim, self.dim)
+        n_omega = 1 if self.dim == 2 else 3
+        omega = _vector("body.angular_velocity", angular_velocity or (0.0,) * n_omega, n_omega)
+        self.bodies.append(BodySpec(shape, centre, size, rho_body, vel, omega, bool(fixed)))
+        return self
+
+    # ----------------------------------------------------------------- defaults
+    def fluid_height(self) -> float:
+        """Height H of the fluid along gravity: top of the highest box minus bottom of the lowest."""
+        tops, bottoms = [], []
+        for box in self.fluid_boxes:
+            tops.append(box.hi[1])
+            bottoms.append(box.lo[1])
+        for part in self.fluid_particles:
+            if len(part.x):
+                tops.append(float(part.x[:, 1].max()) + 0.5 * self.dx)
+                bottoms.append(float(part.x[:, 1].min()) - 0.5 * self.dx)
+        return max(tops) - min(bottoms) if tops else 0.0
+
+    def resolve(self) -> Parameters:
+        """The scheme's parameters as numbers, defaults derived from the scene."""
+        p = self._params
+        gravity = p.get("gravity") or ((0.0, -9.81) if self.dim == 2 else (0.0, -9.81, 0.0))
+        g = math.sqrt(sum(c * c for c in gravity))
+        kernel = p.get("kernel", "wendland")
+        nu = p.get("nu", 0.0)
+        u_ref = p.get("u_ref", 0.0)
+        c0 = p.get("c0")
+        sources = {}
+        if c0 is None:
+            speed = max(math.sqrt(2.0 * g * self.fluid_height()), u_ref)
+            if speed <= 0.0:
+                raise _fail(
+                    "c0", None,
+                    "the scene has no gravity (or no fluid height) and no u_ref: set c0 or u_ref",
+                )
+            c0 = 10.0 * speed
+            sources["c0"] = "10 x max(sqrt(2 |g| H), u_ref)"
+        alpha = p.get("alpha")
+        if alpha is None:
+            alpha = 0.0 if nu > 0 else 0.02
+        h_over_dx = p.get("h_over_dx") or DEFAULT_H_OVER_DX[kernel]
+        periodic = p.get("periodic", ())
+        domain = p.get("domain")
+        if periodic and domain is None:
+            raise _fail("domain", None, f"periodic axes {periodic} need domain bounds (lo, hi)")
+        return Parameters(
+            dim=self.dim,
+            dx=self.dx,
+            rho0=p.get("rho0", 1000.0),
+            u_ref=u_ref,
+            c0=c0,
+            gamma=p.get("gamma", 7.0),
+            p_background=p.get("p_background", 0.0),
+            kernel=kernel,
+            h_over_dx=h_over_dx,
+            h=h_over_dx * self.dx,
+            alpha=alpha,
+            nu=nu,
+            density_method=p.get("density_method", "continuity"),
+            delta=p.get("delta", 0.1),
+            integrator=p.get("integrator", "verlet"),
+            gravity=tuple(gravity),
+            cfl=p.get("cfl", 0.2),
+            periodic=periodic,
+            domain=domain,
+            on_leave=p.get("on_leave", "stop"),
+            density_band=p.get("density_band", 0.5),
+            derived=sources,
+        )
+
+
+def body_volume(shape: str, size: tuple[float, ...]) -> float:
+    """Area (2D, per metre of depth) or volume (3D) of the solid shape."""
+    if shape == "circle":
+        return math.pi * size[0] ** 2
+    if shape == "sphere":
+        return 4.0 / 3.0 * math.pi * size[0] ** 3
+    return math.prod(size)
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """The resolved scheme parameters (SI units); `derived` says which came from the scene."""
+
+    dim: int
+    dx: float
+    rho0: float
+    u_ref: float
+    c0: float
+    gamma: float
+    p_background: float
+    kernel: str
+    h_over_dx: float
+    h: float
+    alpha: float
+    nu: float
+    density_method: str
+    delta: float
+    integrator: str
+    gravity: tuple[float, ...]
+    cfl: float
+    periodic: tuple[int, ...]
+    domain: tuple[tuple[float, ...], tuple[float, ...]] | None
+    on_leave: str
+    density_band: float
+    derived: dict[str, str]
+
+    @property
+    def B(self) -> float:
+        """Tait stiffness B = c0^2 rho0 / gamma (FORMULAS.md section 2)."""
+        return self.c0**2 * self.rho0 / self.gamma
+
+    @property
+    def support(self) -> float:
+        """Kernel support radius 2h: both kernels reach zero at q = r/h = 2."""
+        return 2.0 * self.h
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "derived"}
+        out["h"] = self.h
+        out["B"] = self.B
+        out["derived_defaults"] = dict(self.derived)
+        return out
