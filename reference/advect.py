@@ -38,12 +38,15 @@ PHASES = {
 
 
 @njit(cache=True)
-def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, x_start, v_start, rho_start):
+def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, x_start, v_start,
+           rho_start):
     """Move fluid particles through one phase of the integrator; returns the largest
     displacement of a fluid particle in this phase [m] and that particle (-1 if none).
 
     x, v (N, d), rho (N,) are updated in place; acc (N, d), drho (N,) are the last
-    evaluation; x_start, v_start, rho_start hold the step's start state (predictor-corrector).
+    evaluation; `damping` multiplies the velocity after each kick or correction (1: none;
+    the settling phase, `damping_time`); x_start, v_start, rho_start hold the step's start
+    state (predictor-corrector).
     """
     dim = x.shape[1]
     half = 0.5 * dt
@@ -57,7 +60,7 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, x_start, v_start, 
         move2 = 0.0
         if phase == KICK:
             for k in range(dim):
-                v[a, k] += half * acc[a, k]
+                v[a, k] = (v[a, k] + half * acc[a, k]) * damping
         elif phase == DRIFT:
             for k in range(dim):
                 step = dt * v[a, k]
@@ -78,7 +81,7 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, x_start, v_start, 
             for k in range(dim):
                 v_half = v_start[a, k] + half * acc[a, k]
                 x_half = x_start[a, k] + half * v_half
-                v[a, k] = 2.0 * v_half - v_start[a, k]
+                v[a, k] = (2.0 * v_half - v_start[a, k]) * damping
                 new_x = 2.0 * x_half - x_start[a, k]
                 step = new_x - x[a, k]
                 x[a, k] = new_x

@@ -81,14 +81,14 @@ class ReferenceBackend:
         pt = self.particles
         compute_force(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
                       pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
-                      self.next_in_cell, self.cell_of, self.phys, self.acc, self.contact_acc,
-                      self.visc_max)
+                      self.next_in_cell, self.cell_of, self.phys, self.acc,
+                      self.contact_acc, self.visc_max)
 
-    def advect(self, phase: str, dt: float) -> None:
+    def advect(self, phase: str, dt: float, damping: float = 1.0) -> None:
         pt = self.particles
         moved, mover = advect_module.advect(
             PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
-            not self.phys.summation, self.x_start, self.v_start, self.rho_start)
+            not self.phys.summation, damping, self.x_start, self.v_start, self.rho_start)
         if moved > self.grid.cell_size.min() and self.fault[0] == NO_FAULT:
             self.fault = (MOVED_TOO_FAR, int(mover))
 

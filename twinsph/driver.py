@@ -109,7 +109,11 @@ class Simulation:
         self._stage("compute_force")
 
     def _update(self, phase: str, dt: float) -> None:
-        self._stage("advect", phase, dt)
+        damping = 1.0
+        if self.t < self.params.damping_time and phase in ("kick", "correct"):
+            share = 0.5 if phase == "kick" else 1.0
+            damping = math.exp(-self.params.damping_rate(self.t) * share * dt)
+        self._stage("advect", phase, dt, damping)
         if self.plan.has_bodies:
             self._stage("move_body", phase, dt)
 

@@ -45,6 +45,8 @@ PARAMETER_DOCS: dict[str, str] = {
     "domain": "domain bounds (lo, hi) [m]; default the particles' bounding box with a margin",
     "on_leave": "what happens to a particle leaving the domain: 'stop' (default) or 'drop'",
     "density_band": "largest allowed |rho/rho0 - 1| before the run stops; default 0.5",
+    "damping_time": "settling phase [s]: for t < damping_time velocities are damped at a rate "
+    "10/damping_time (1 - t/damping_time) that falls to zero; default 0 (off)",
 }
 
 
@@ -170,7 +172,7 @@ class Scene:
             if name == "h_over_dx" and not 1.0 <= number <= 3.0:
                 raise _fail(name, value, "expected 1 <= h_over_dx <= 3")
             return number
-        if name in ("u_ref", "p_background", "alpha", "nu", "delta"):
+        if name in ("u_ref", "p_background", "alpha", "nu", "delta", "damping_time"):
             number = _non_negative(name, value)
             if name == "delta" and number > 1.0:
                 raise _fail(name, value, "expected 0 <= delta <= 1")
@@ -352,6 +354,7 @@ class Scene:
             domain=domain,
             on_leave=p.get("on_leave", "stop"),
             density_band=p.get("density_band", 0.5),
+            damping_time=p.get("damping_time", 0.0),
             derived=sources,
         )
 
@@ -390,7 +393,14 @@ class Parameters:
     domain: tuple[tuple[float, ...], tuple[float, ...]] | None
     on_leave: str
     density_band: float
+    damping_time: float
     derived: dict[str, str]
+
+    def damping_rate(self, t: float) -> float:
+        """Settling damping rate zeta(t) = 10/T (1 - t/T) for t < T = damping_time [1/s]."""
+        if t >= self.damping_time:
+            return 0.0
+        return 10.0 / self.damping_time * (1.0 - t / self.damping_time)
 
     @property
     def B(self) -> float:
