@@ -6,6 +6,8 @@ its own module. State lives in `self.particles` and `self.bodies` (host NumPy ar
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..faults import MOVED_TOO_FAR, NO_FAULT
@@ -84,8 +86,13 @@ class ReferenceBackend:
                       self.next_in_cell, self.cell_of, self.phys, self.acc,
                       self.contact_acc, self.visc_max)
 
-    def advect(self, phase: str, dt: float, damping: float = 1.0) -> None:
+    def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
+        """One integrator phase of the fluid at simulated time t (for the settling damping)."""
         pt = self.particles
+        damping = 1.0
+        if t < self.params.damping_time and phase in ("kick", "correct"):
+            share = 0.5 if phase == "kick" else 1.0
+            damping = math.exp(-self.params.damping_rate(t) * share * dt)
         moved, mover = advect_module.advect(
             PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
             not self.phys.summation, damping, self.x_start, self.v_start, self.rho_start)
@@ -102,6 +109,10 @@ class ReferenceBackend:
                   self.phys.gravity, *self.body_start)
 
     # ------------------------------------------------------------------ the driver's view
+    def clock(self, t: float) -> float:
+        """The simulated-time handle the driver advances (a host float here)."""
+        return float(t)
+
     def time_step(self) -> float:
         dt_f, dt_cv = fluid_time_step(self.acc, self.visc_max, self.particles.kind, self.phys)
         dt_body = np.inf

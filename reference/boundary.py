@@ -16,7 +16,7 @@ from numba import njit
 TWO_THIRDS = 2.0 / 3.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def monaghan_phi(q):
     """Phi(q) of Monaghan (2005), zero outside 0 < q < 2."""
     if q <= 0.0 or q >= 2.0:
@@ -29,7 +29,7 @@ def monaghan_phi(q):
     return 0.5 * s * s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def boundary_strength(rak, k, normal, tangent1, tangent2, spacing, curved, h, beta):
     """Gamma(y) chi(x) for a particle at r_ak = r_a - r_k from boundary particle k [m/s^2].
 

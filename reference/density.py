@@ -12,7 +12,7 @@ from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tait_pressure(rho, phys):
     """p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994; FORMULAS.md 2)."""
     return phys.B * ((rho / phys.rho0) ** phys.gamma - 1.0) + phys.p_background
@@ -37,6 +37,8 @@ def compute_density_pressure(
     cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
     rab = np.empty(dim)
     support2 = phys.support * phys.support
+    periodic = grid.periodic
+    box_length = grid.box_length
     n = x.shape[0]
     rho_new = np.empty(n) if phys.summation else rho
     diffusion = phys.delta * phys.h * phys.c0
@@ -52,7 +54,7 @@ def compute_density_pressure(
             b = head[cells[c]]
             while b >= 0:
                 if b != a and kind[b] == FLUID:
-                    r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                    r2 = pair_vector(x, a, b, periodic, box_length, rab)
                     if r2 < support2:
                         r = np.sqrt(r2)
                         q = r / phys.h

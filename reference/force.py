@@ -39,6 +39,8 @@ def compute_force(
     rab = np.empty(dim)
     rba = np.empty(dim)
     support2 = phys.support * phys.support
+    periodic = grid.periodic
+    box_length = grid.box_length
     h = phys.h
     for a in range(n):
         for k in range(dim):
@@ -58,7 +60,7 @@ def compute_force(
                 if b == a:
                     b = next_in_cell[b]
                     continue
-                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                r2 = pair_vector(x, a, b, periodic, box_length, rab)
                 if r2 >= support2:
                     b = next_in_cell[b]
                     continue
@@ -98,7 +100,7 @@ def compute_force(
                                 acc[a, k] += scale * normal[b, k]
                 elif kb == FLUID:
                     # body particle a: minus the force its surface exerts on fluid particle b
-                    pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                    pair_vector(x, b, a, periodic, box_length, rba)
                     strength = boundary_strength(
                         rba, a, normal, tangent1, tangent2, spacing, curved, h, phys.beta_wall
                     )
@@ -115,7 +117,7 @@ def compute_force(
                     for k in range(dim):
                         contact_acc[a, k] += scale * push * normal[b, k]
                     if kb == BODY:
-                        pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                        pair_vector(x, b, a, periodic, box_length, rba)
                         back = boundary_strength(
                             rba, a, normal, tangent1, tangent2, spacing, curved, h,
                             phys.beta_wall,

@@ -25,7 +25,7 @@ def kernel_norm(kernel_id, dim, h):
     return 1.0 / (math.pi * h * h * h)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def kernel_w(kernel_id, q, alpha_d):
     """W = alpha_d w(q); Wendland w = (1 - q/2)^4 (2q + 1); cubic piecewise in q."""
     if q >= 2.0:
@@ -39,7 +39,7 @@ def kernel_w(kernel_id, q, alpha_d):
     return alpha_d * 0.25 * s * s * s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def kernel_dwdr(kernel_id, q, alpha_d, h):
     """dW/dr = alpha_d w'(q) / h; Wendland w' = -5 q (1 - q/2)^3."""
     if q >= 2.0:

@@ -11,13 +11,13 @@ import math
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def minimum_image(d, length):
     """The image of separation d nearest to zero on an axis of period `length`."""
     return d - length * math.floor(d / length + 0.5)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pair_vector(x, a, b, periodic, box_length, out):
     """r_ab = x[a] - x[b] with the minimum image on periodic axes; writes `out`, returns r^2."""
     r2 = 0.0

@@ -96,40 +96,42 @@ def build_table(x, kind, grid, head, next_in_cell, cell_of):
     return outside
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def neighbour_cells(hash_, grid, out):
     """The hashes of the 3^d cells around cell `hash_` (wrapped on periodic axes) into `out`;
     returns how many there are. Order: offsets -1, 0, +1 per axis, first axis slowest."""
-    dim = grid.shape.shape[0]
-    centre = np.empty(3, np.int64)
-    rest = hash_
-    for k in range(dim - 1, -1, -1):
-        centre[k] = rest % grid.shape[k]
-        rest //= grid.shape[k]
+    shape = grid.shape
+    periodic = grid.periodic
+    dim = shape.shape[0]
+    nz = shape[2] if dim == 3 else 1
+    cz0 = hash_ % nz
+    rest = hash_ // nz
+    cy0 = rest % shape[1]
+    cx0 = rest // shape[1]
     count = 0
-    oz_range = 3 if dim == 3 else 1
-    for ox in range(3):
-        cx = centre[0] + ox - 1
-        if grid.periodic[0]:
-            cx %= grid.shape[0]
-        elif cx < 0 or cx >= grid.shape[0]:
+    for ox in range(-1, 2):
+        cx = cx0 + ox
+        if periodic[0]:
+            cx %= shape[0]
+        elif cx < 0 or cx >= shape[0]:
             continue
-        for oy in range(3):
-            cy = centre[1] + oy - 1
-            if grid.periodic[1]:
-                cy %= grid.shape[1]
-            elif cy < 0 or cy >= grid.shape[1]:
+        for oy in range(-1, 2):
+            cy = cy0 + oy
+            if periodic[1]:
+                cy %= shape[1]
+            elif cy < 0 or cy >= shape[1]:
                 continue
-            for oz in range(oz_range):
-                if dim == 3:
-                    cz = centre[2] + oz - 1
-                    if grid.periodic[2]:
-                        cz %= grid.shape[2]
-                    elif cz < 0 or cz >= grid.shape[2]:
-                        continue
-                    out[count] = (cx * grid.shape[1] + cy) * grid.shape[2] + cz
-                else:
-                    out[count] = cx * grid.shape[1] + cy
+            if dim == 2:
+                out[count] = cx * shape[1] + cy
+                count += 1
+                continue
+            for oz in range(-1, 2):
+                cz = cz0 + oz
+                if periodic[2]:
+                    cz %= nz
+                elif cz < 0 or cz >= nz:
+                    continue
+                out[count] = (cx * shape[1] + cy) * nz + cz
                 count += 1
     return count
 
@@ -157,6 +159,8 @@ def table_pairs(x, grid, head, next_in_cell, cell_of):
     cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
     rab = np.empty(x.shape[1])
     support2 = grid.support * grid.support
+    periodic = grid.periodic
+    box_length = grid.box_length
     count = 0
     for sweep in range(2):
         if sweep == 1:
@@ -170,7 +174,7 @@ def table_pairs(x, grid, head, next_in_cell, cell_of):
                 b = head[cells[c]]
                 while b >= 0:
                     if b != a:
-                        r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                        r2 = pair_vector(x, a, b, periodic, box_length, rab)
                         if r2 < support2:
                             if sweep == 1:
                                 pairs[count, 0] = a

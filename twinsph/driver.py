@@ -88,14 +88,14 @@ class Simulation:
             "body": int(np.count_nonzero(particles.kind == 2)),
         }
         self.stage_times = {s: 0.0 for s in STAGES}
-        self.t = 0.0
         self.steps = 0
-        self.dt = math.nan
+        self._clock = self.backend.clock(0.0)
         self._evaluate()
         if self.plan.has_bodies:
             self._stage("move_body", "forces_only", 0.0)
+        self._dt = self.backend.time_step()
+        self._read_clock()
         self._check()
-        self.dt = self.backend.time_step()
 
     # ----------------------------------------------------------------- one step
     def _stage(self, name: str, *args) -> None:
@@ -103,23 +103,23 @@ class Simulation:
         getattr(self.backend, name)(*args)
         self.stage_times[name] += time.perf_counter() - start
 
-    def _evaluate(self, density_step: float = 0.0) -> None:
+    def _evaluate(self, density_step=0.0) -> None:
         self._stage("build_table")
         self._stage("compute_density_pressure", density_step)
         self._stage("compute_force")
 
-    def _update(self, phase: str, dt: float) -> None:
-        damping = 1.0
-        if self.t < self.params.damping_time and phase in ("kick", "correct"):
-            share = 0.5 if phase == "kick" else 1.0
-            damping = math.exp(-self.params.damping_rate(self.t) * share * dt)
-        self._stage("advect", phase, dt, damping)
+    def _update(self, phase: str, dt) -> None:
+        self._stage("advect", phase, dt, self._clock)
         if self.plan.has_bodies:
             self._stage("move_body", phase, dt)
 
     def step(self) -> None:
-        """One full time step (one or two force evaluations, by the integrator)."""
-        dt = self.dt
+        """One full time step (one or two force evaluations, by the integrator).
+
+        `dt` and the clock are the backend's handles (a float on the reference, a device
+        scalar on the GPU), so a step never waits for the device.
+        """
+        dt = self._dt
         if self.plan.integrator == "verlet":
             self._update("kick", dt)
             if self.plan.density_method == "continuity":
@@ -134,9 +134,14 @@ class Simulation:
             self._evaluate()
             if self.plan.has_bodies:
                 self._stage("move_body", "forces_only", 0.0)
-        self.t += dt
+        self._clock = self._clock + dt
         self.steps += 1
-        self.dt = self.backend.time_step()
+        self._dt = self.backend.time_step()
+
+    def _read_clock(self) -> None:
+        """Bring the clock and the step size to the host (on the GPU: one small copy)."""
+        self.t = float(self._clock)
+        self.dt = float(self._dt)
 
     def _check(self) -> None:
         code, particle = self.backend.check()
@@ -144,6 +149,16 @@ class Simulation:
             raise SimulationFault(code, self.steps, self.t, particle)
 
     # ----------------------------------------------------------------- the loop
+    def _steps_to_next_read(self, next_event: float, steps_left: int | None) -> int:
+        """Steps before the next look at the clock: the backend's read interval, fewer when
+        a sample, output or the end is predicted sooner (from the last dt)."""
+        count = self.backend.read_interval
+        if self.dt > 0 and math.isfinite(next_event):
+            count = min(count, max(1, math.ceil((next_event - self.t) / self.dt)))
+        if steps_left is not None:
+            count = min(count, steps_left)
+        return max(1, count)
+
     def run(self, t_end: float, recorder: Recorder | None = None, progress: bool = True,
             max_steps: int | None = None) -> None:
         """Advance to t >= t_end (or max_steps more steps), sampling into `recorder`."""
@@ -153,7 +168,7 @@ class Simulation:
         if progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=t_end, unit="s", unit_scale=False, desc="simulated time",
+            bar = tqdm(total=t_end, unit="s", desc="simulated time",
                        bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s [{elapsed}<{remaining}]"
                        "{postfix}")
         start_steps = self.steps
@@ -161,12 +176,20 @@ class Simulation:
         if recorder is not None:
             recorder.sample(self, force=True)
         try:
-            while self.t < t_end and (max_steps is None or self.steps - start_steps < max_steps):
-                self.step()
+            while self.t < t_end:
+                steps_left = None if max_steps is None else max_steps - (self.steps - start_steps)
+                if steps_left is not None and steps_left <= 0:
+                    break
+                next_event = t_end
+                if recorder is not None:
+                    next_event = min(next_event, recorder.next_event_time())
+                for _ in range(self._steps_to_next_read(next_event, steps_left)):
+                    self.step()
+                self._read_clock()
                 self._check()
                 if recorder is not None:
                     recorder.sample(self)
-                if bar is not None and (self.steps % 20 == 0 or self.t >= t_end):
+                if bar is not None:
                     bar.n = min(self.t, t_end)
                     elapsed = time.perf_counter() - wall_start
                     bar.set_postfix_str(

@@ -29,6 +29,13 @@ class Recorder:
             g != 0.0 for g in sim.params.gravity
         )
 
+    def next_event_time(self) -> float:
+        """When the recorder (or its writer) next wants to look at the run [s]."""
+        event = self.next_time
+        if self.on_sample is not None and hasattr(self.on_sample, "__self__"):
+            event = min(event, getattr(self.on_sample.__self__, "next_output", np.inf))
+        return event
+
     def sample(self, sim, force: bool = False) -> None:
         if not force and sim.t < self.next_time:
             if self.on_sample is not None:

@@ -1,0 +1,375 @@
+"""The command line: `twinsph run CASE` runs a shipped scene, `twinsph cases` lists them.
+
+Exit codes: 0 done; 2 bad input (argument, parameter, backend), shown as one line
+`twinsph: error: ...`; 3 the simulation stopped on a fault (`SimulationFault`); 130
+interrupted with Ctrl-C. Set TWINSPH_DEBUG=1 to see the traceback behind an input error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import difflib
+import json
+import os
+import sys
+import textwrap
+import time
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .backends import BACKENDS, resolve_backend
+from .faults import SimulationFault
+from .scene import PARAMETER_DOCS
+
+EXIT_INPUT, EXIT_FAULT, EXIT_INTERRUPTED = 2, 3, 130
+
+#: Time-series files a run may write beside run.json (see twinsph.output.RunWriter).
+SERIES_FILES = ("front.csv", "bodies.npz")
+
+
+class InputError(ValueError):
+    """Bad command-line input, reported as one line with exit code 2."""
+
+
+# --------------------------------------------------------------------- argument parsing
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """'NAME=VALUE' -> (NAME, value): a Python literal when it parses as one, else the string.
+
+    '0.05' -> 0.05, '(0,-9.81)' -> (0, -9.81), 'True' -> True, 'cubic' -> 'cubic'.
+    """
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise InputError(f"--set {text!r} is not valid: expected NAME=VALUE, e.g. alpha=0.05")
+    try:
+        value = ast.literal_eval(raw.strip())
+    except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
+        value = raw.strip()
+    return name, value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not valid: expected a number > 0")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    value = float(text)
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not valid: expected a number >= 0")
+    return value
+
+
+def _scheme_epilog() -> str:
+    lines = ["scheme parameters (any of them can be given with --set NAME=VALUE):"]
+    for name, doc in PARAMETER_DOCS.items():
+        lines += textwrap.wrap(
+            f"{name}: {doc}", width=96, initial_indent="  ", subsequent_indent="      "
+        )
+    lines.append("the case's own parameters are listed by `twinsph cases`.")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="twinsph",
+        description="Weakly compressible SPH: a serial Numba reference and a CuPy GPU mirror.",
+    )
+    parser.add_argument("--version", action="version", version=f"twinsph {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    run = commands.add_parser(
+        "run",
+        help="run a shipped case",
+        description="Run a shipped case and write its outputs.",
+        epilog=_scheme_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    run.add_argument("case", metavar="CASE", help="case name (see `twinsph cases`)")
+    run.add_argument("--dim", type=int, choices=(2, 3), default=2, help="2 or 3 (default 2)")
+    run.add_argument("--dx", type=_positive_float, help="particle spacing [m] (case default)")
+    run.add_argument("--preset", help="one of the case's presets (see `twinsph cases`)")
+    run.add_argument(
+        "--t-end",
+        type=_non_negative_float,
+        metavar="T",
+        help="simulated time [s] (default: the case's t_end)",
+    )
+    run.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="reference",
+        help="reference (Numba, CPU; default), gpu (CuPy) or auto (gpu when CuPy sees a device)",
+    )
+    run.add_argument(
+        "--precision",
+        choices=("float32", "float64"),
+        help="float64 on the reference; float32 or float64 on the gpu",
+    )
+    run.add_argument(
+        "--set",
+        dest="assignments",
+        metavar="NAME=VALUE",
+        nargs="+",
+        action="extend",
+        default=[],
+        help="override a case or scheme parameter, e.g. --set alpha=0.05 "
+        "gravity=(0,-9.81); VALUE is a Python literal or else a string",
+    )
+    run.add_argument("--out", type=Path, help="output folder (default runs/CASE-<dim>d)")
+    run.add_argument(
+        "--output-interval",
+        type=_positive_float,
+        metavar="S",
+        help="simulated seconds between snapshots (default t_end/20)",
+    )
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(handler=command_run)
+
+    cases = commands.add_parser(
+        "cases",
+        help="list the shipped cases",
+        description="List the shipped cases, their parameters, presets and default simulated time.",
+    )
+    cases.add_argument("names", metavar="CASE", nargs="*", help="only these cases")
+    cases.add_argument(
+        "--dim", type=int, choices=(2, 3), default=2, help="show the 2D or 3D defaults"
+    )
+    cases.set_defaults(handler=command_cases)
+    return parser
+
+
+# --------------------------------------------------------------------- twinsph cases
+def _case_names() -> list[str]:
+    from . import cases
+
+    return list(cases.names())
+
+
+def _check_case(name: str) -> None:
+    known = _case_names()
+    if name not in known:
+        close = difflib.get_close_matches(name, known, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise InputError(f"case={name!r} is not valid{hint}: expected one of " + ", ".join(known))
+
+
+def _format_value(value: Any) -> str:
+    if isinstance(value, dict):
+        return ", ".join(f"{k}={v!r}" for k, v in value.items()) or "-"
+    return repr(value)
+
+
+def describe_case(info) -> str:
+    """A case's `info` as text: summary, defaults (t_end, dx), parameters, presets, scheme."""
+    lines = [f"{info.name}: {info.summary}"]
+    defaults = [f"t_end {info.t_end:g} s"]
+    if getattr(info, "dx", None) is not None:
+        rule = getattr(info, "dx_rule", "")
+        defaults.append(f"dx {info.dx:g} m" + (f" ({rule})" if rule else ""))
+    if getattr(info, "c0", None) is not None:
+        defaults.append(f"c0 {info.c0:.4g} m/s")
+    lines.append("  default " + ", ".join(defaults))
+    if info.parameters:
+        lines.append("  parameters (--set NAME=VALUE):")
+        width = max(len(name) for name in info.parameters)
+        for name, (default, doc) in info.parameters.items():
+            lines.append(f"    {name:<{width}}  {default!r:<12}  {doc}")
+    if info.presets:
+        lines.append("  presets (--preset NAME):")
+        for name, preset in info.presets.items():
+            lines.append(f"    {name}: {_format_value(preset)}")
+    if info.scheme:
+        lines.append(f"  scheme settings: {_format_value(info.scheme)}")
+    if getattr(info, "sources", None):
+        lines.append("  sources: " + "; ".join(info.sources))
+    return "\n".join(lines)
+
+
+def command_cases(args: argparse.Namespace) -> int:
+    from . import cases
+
+    for name in args.names:
+        _check_case(name)
+    names = args.names or _case_names()
+    print(f"cases ({args.dim}D defaults; `twinsph run CASE --dim {args.dim}`):\n")
+    print("\n\n".join(describe_case(cases.info(name, dim=args.dim)) for name in names))
+    return 0
+
+
+def default_t_end(name: str, dim: int, given: dict[str, Any]) -> float:
+    """The case's suggested simulated time [s] for these parameters."""
+    from . import cases
+
+    if hasattr(cases, "suggested_t_end"):
+        return float(cases.suggested_t_end(name, dim, **given))
+    return float(cases.info(name, dim=dim).t_end)
+
+
+# --------------------------------------------------------------------- twinsph run
+def case_arguments(args: argparse.Namespace) -> dict[str, Any]:
+    """The parameters given for the case: dx, preset and each --set, in that order."""
+    given: dict[str, Any] = {}
+    if args.dx is not None:
+        given["dx"] = args.dx
+    if args.preset is not None:
+        given["preset"] = args.preset
+    for text in args.assignments:
+        name, value = parse_assignment(text)
+        if name == "dim":
+            raise InputError("--set dim=... is not valid: give the dimension with --dim 2|3")
+        if name in given:
+            raise InputError(
+                f"{name} is given twice ({given[name]!r} and {value!r}): give each parameter once"
+            )
+        given[name] = value
+    return given
+
+
+def remove_stale_outputs(out: Path) -> list[Path]:
+    """Delete what an earlier run left in `out` that the new run.json does not list.
+
+    Runs after the new run.json is written, so a run that fails to start leaves the earlier
+    run whole. Returns the removed paths.
+    """
+    try:
+        record = json.loads((out / "run.json").read_text())
+        keep = {out / s["file"] for s in record["snapshots"]}
+        keep |= {out / f for f in record["series"].values()}
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    candidates = sorted((out / "snapshots").glob("snap_*.npz"))
+    candidates += [out / f for f in SERIES_FILES if (out / f).exists()]
+    stale = [path for path in candidates if path not in keep]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    if stale:
+        print(f"removed {len(stale)} files an earlier run left in {out}")
+    return stale
+
+
+def _report_partial_run(out: Path, started: float) -> None:
+    """After a fault or Ctrl-C: say whether this run left a record, and tidy the folder."""
+    record = out / "run.json"
+    if record.exists() and record.stat().st_mtime >= started - 1.0:
+        remove_stale_outputs(out)
+        print(
+            f"twinsph: the outputs so far are in {out} (run.json says where it stopped)",
+            file=sys.stderr,
+        )
+    else:
+        print(
+            "twinsph: it stopped before the time loop began; nothing was written", file=sys.stderr
+        )
+
+
+def _preview(scene, backend: str) -> tuple[str, str, int, dict, str]:
+    """What `simulate` will run, for printing before it starts: backend, why, plan, counts."""
+    from .geometry import build_particles
+    from .particles import BODY, FLUID, WALL
+    from .plan import make_plan
+
+    name, reason = resolve_backend(backend)
+    params = scene.resolve()
+    particles, _ = build_particles(scene, params)
+    plan = make_plan(params, particles)
+    counts = {
+        k: int((particles.kind == code).sum())
+        for k, code in (("fluid", FLUID), ("wall", WALL), ("body", BODY))
+    }
+    return name, reason, particles.n, counts, plan.describe()
+
+
+def summary(result, out: Path) -> str:
+    """The end-of-run report: steps, simulated and wall time, cost per particle-step, stages."""
+    n = result.particle_counts.get("total", len(result.x))
+    ns = 1e9 * result.wall_time / max(1, result.steps) / max(1, n)
+    lines = [
+        f"done: {result.steps} steps, simulated time {result.t:.6g} s, "
+        f"wall time {result.wall_time:.3g} s, {ns:.4g} ns per particle-step "
+        f"({n} particles, {result.backend}, {result.precision})",
+    ]
+    if result.lost:
+        lines.append(f"particles lost (left the domain): {result.lost}")
+    total = sum(result.stage_times.values())
+    lines.append("stage times:")
+    for stage, seconds in result.stage_times.items():
+        if stage in result.plan.stages:
+            share = 100.0 * seconds / total if total > 0 else 0.0
+            lines.append(f"  {stage:<26} {seconds:9.3f} s  {share:5.1f} %")
+    lines.append(f"run record: {out / 'run.json'}")
+    return "\n".join(lines)
+
+
+def command_run(args: argparse.Namespace) -> int:
+    from . import cases
+    from .driver import simulate
+
+    _check_case(args.case)
+    given = case_arguments(args)
+    scene = cases.get(args.case, dim=args.dim, **given)
+    t_end = args.t_end if args.t_end is not None else default_t_end(args.case, args.dim, given)
+    out = args.out if args.out is not None else Path("runs") / f"{args.case}-{args.dim}d"
+
+    backend, reason, n, counts, plan = _preview(scene, args.backend)
+    print(
+        f"case {args.case}, {args.dim}D, dx = {scene.dx:g} m, t_end = {t_end:g} s, "
+        f"{n} particles ({counts['fluid']} fluid, {counts['wall']} wall, "
+        f"{counts['body']} body)"
+    )
+    print(f"backend: {backend} ({reason})")
+    print(plan)
+    print(f"output: {out}")
+    sys.stdout.flush()
+    started = time.time()
+    try:
+        result = simulate(
+            scene,
+            backend=args.backend,
+            t_end=t_end,
+            precision=args.precision,
+            out=out,
+            progress=not args.no_progress,
+            output_interval=args.output_interval,
+            case=args.case,
+            case_params=given,
+        )
+    except SimulationFault as fault:
+        print(f"twinsph: {fault}", file=sys.stderr)
+        _report_partial_run(out, started)
+        return EXIT_FAULT
+    except KeyboardInterrupt:
+        print("\ntwinsph: interrupted", file=sys.stderr)
+        _report_partial_run(out, started)
+        return EXIT_INTERRUPTED
+    remove_stale_outputs(out)
+    print(summary(result, out))
+    return 0
+
+
+# --------------------------------------------------------------------- entry point
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line with `argv` (default sys.argv[1:]); returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # --help, --version, or a usage error (code 2)
+        return int(stop.code or 0)
+    try:
+        return args.handler(args)
+    except ValueError as error:  # bad input: a case or scheme parameter, the backend
+        if os.environ.get("TWINSPH_DEBUG"):
+            raise
+        print(f"twinsph: error: {error}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("\ntwinsph: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())
