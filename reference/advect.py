@@ -38,14 +38,15 @@ PHASES = {
 
 
 @njit(cache=True)
-def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, x_start, v_start,
-           rho_start):
+def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting, shift,
+           x_start, v_start, rho_start):
     """Move fluid particles through one phase of the integrator; returns the largest
     displacement of a fluid particle in this phase [m] and that particle (-1 if none).
 
     x, v (N, d), rho (N,) are updated in place; acc (N, d), drho (N,) are the last
     evaluation; `damping` multiplies the velocity after each kick or correction (1: none;
-    the settling phase, `damping_time`); x_start, v_start, rho_start hold the step's start
+    the settling phase, `damping_time`); with `shifting`, the drift (or the correction)
+    also moves each fluid particle by its shift (N, d) from the last density pass; x_start, v_start, rho_start hold the step's start
     state (predictor-corrector).
     """
     dim = x.shape[1]
@@ -64,6 +65,8 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, x_start, 
         elif phase == DRIFT:
             for k in range(dim):
                 step = dt * v[a, k]
+                if shifting:
+                    step += shift[a, k]
                 x[a, k] += step
                 move2 += step * step
         elif phase == PREDICT:
@@ -83,6 +86,8 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, x_start, 
                 x_half = x_start[a, k] + half * v_half
                 v[a, k] = (2.0 * v_half - v_start[a, k]) * damping
                 new_x = 2.0 * x_half - x_start[a, k]
+                if shifting:
+                    new_x += shift[a, k]
                 step = new_x - x[a, k]
                 x[a, k] = new_x
                 move2 += step * step

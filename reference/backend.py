@@ -54,6 +54,7 @@ class ReferenceBackend:
         self.contact_acc = np.zeros((n, dim))
         self.visc_max = np.zeros(n)
         self.n_fluid_neighbours = np.zeros(n, np.int64)
+        self.shift = np.zeros((n, dim) if self.phys.use_shifting else (1, dim))
         self.x_start = np.zeros((n, dim))
         self.v_start = np.zeros((n, dim))
         self.rho_start = np.zeros(n)
@@ -77,7 +78,7 @@ class ReferenceBackend:
         pt = self.particles
         compute_density_pressure(pt.x, pt.v, pt.rho, pt.m, pt.kind, self.grid, self.head,
                                  self.next_in_cell, self.cell_of, self.phys, density_step,
-                                 self.drho, pt.p, self.n_fluid_neighbours)
+                                 self.drho, pt.p, self.n_fluid_neighbours, self.shift)
 
     def compute_force(self) -> None:
         pt = self.particles
@@ -95,7 +96,8 @@ class ReferenceBackend:
             damping = math.exp(-self.params.damping_rate(t) * share * dt)
         moved, mover = advect_module.advect(
             PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
-            not self.phys.summation, damping, self.x_start, self.v_start, self.rho_start)
+            not self.phys.summation, damping, self.phys.use_shifting, self.shift, self.x_start,
+            self.v_start, self.rho_start)
         if moved > self.grid.cell_size.min() and self.fault[0] == NO_FAULT:
             self.fault = (MOVED_TOO_FAR, int(mover))
 

@@ -21,7 +21,7 @@ def tait_pressure(rho, phys):
 @njit(cache=True)
 def compute_density_pressure(
     x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, density_step, drho, p,
-    n_fluid_neighbours,
+    n_fluid_neighbours, shift,
 ):
     """Density and pressure of every fluid particle.
 
@@ -31,7 +31,8 @@ def compute_density_pressure(
     before the pressure so that the force sees p(rho) at the positions' time level.
     Outputs: drho (N,) the continuity rate [kg/m^3/s] (continuity), or rho overwritten by
     the summation (summation); p (N,) [Pa]; n_fluid_neighbours (N,) fluid neighbours inside
-    the support, self excluded.
+    the support, self excluded; shift (N, d) the particle shift of Sun et al. (2017) [m]
+    (only with phys.use_shifting).
     """
     dim = x.shape[1]
     cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
@@ -42,6 +43,7 @@ def compute_density_pressure(
     n = x.shape[0]
     rho_new = np.empty(n) if phys.summation else rho
     diffusion = phys.delta * phys.h * phys.c0
+    gradient_c = np.zeros(dim)
     for a in range(n):
         if kind[a] != FLUID or cell_of[a] < 0:
             continue
@@ -49,6 +51,8 @@ def compute_density_pressure(
         rho_sum = m[a] * kernel_w(phys.kernel_id, 0.0, phys.alpha_d)
         rate = 0.0
         count = 0
+        for k in range(dim):
+            gradient_c[k] = 0.0
         n_near = neighbour_cells(cell_of[a], grid, cells)
         for c in range(n_near):
             b = head[cells[c]]
@@ -59,6 +63,14 @@ def compute_density_pressure(
                         r = np.sqrt(r2)
                         q = r / phys.h
                         count += 1
+                        if phys.use_shifting:
+                            # sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4
+                            ratio = kernel_w(phys.kernel_id, q, phys.alpha_d) / phys.w_dx
+                            weight = (m[b] / rho[b]) * (1.0 + 0.2 * ratio**4) * (
+                                kernel_dwdr(phys.kernel_id, q, phys.alpha_d, phys.h) / r
+                            )
+                            for k in range(dim):
+                                gradient_c[k] += weight * rab[k]
                         if phys.summation:
                             rho_sum += m[b] * kernel_w(phys.kernel_id, q, phys.alpha_d)
                         else:
@@ -78,6 +90,9 @@ def compute_density_pressure(
                                 )
                 b = next_in_cell[b]
         n_fluid_neighbours[a] = count
+        if phys.use_shifting:
+            for k in range(dim):
+                shift[a, k] = -phys.shift_coefficient * gradient_c[k]
         if phys.summation:
             rho_new[a] = rho_sum
         else:

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..scene import Parameters
-from .kernels import KERNEL_IDS, kernel_norm
+from .kernels import KERNEL_IDS, kernel_norm, kernel_w
 
 
 class Physics(NamedTuple):
@@ -34,6 +34,9 @@ class Physics(NamedTuple):
     use_delta: bool
     use_artificial_viscosity: bool
     use_laminar_viscosity: bool
+    use_shifting: bool
+    shift_coefficient: float  # CFL Ma (2h)^2 [m^2]
+    w_dx: float  # W(dx), the kernel at one particle spacing [1/m^d]
     use_walls: bool
     use_bodies: bool
     use_gravity: bool
@@ -64,6 +67,9 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         use_delta=params.density_method == "continuity" and params.delta > 0,
         use_artificial_viscosity=params.alpha > 0,
         use_laminar_viscosity=params.nu > 0,
+        use_shifting=params.shifting,
+        shift_coefficient=params.cfl * (params.u_ref / params.c0) * (2.0 * params.h) ** 2,
+        w_dx=kernel_w(kernel_id, params.dx / params.h, kernel_norm(kernel_id, params.dim, params.h)),
         use_walls=has_walls,
         use_bodies=has_bodies,
         use_gravity=bool(np.any(gravity != 0.0)),

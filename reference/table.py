@@ -43,8 +43,8 @@ def make_grid(lo, hi, support: float, periodic_axes=()) -> Grid:
             count = int(math.floor(length[axis] / support + 1e-12))
             if count < 3:
                 raise ValueError(
-                    f"domain length {length[axis]!r} on periodic axis {axis} is not valid: "
-                    f"expected at least 3 kernel supports (3 x {support!r} m)"
+                    f"domain length {float(length[axis])!r} on periodic axis {axis} is not "
+                    f"valid: expected at least 3 kernel supports (3 x {float(support)!r} m)"
                 )
             periodic[axis] = 1
             shape[axis] = count

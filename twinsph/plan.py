@@ -56,6 +56,8 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
     if params.density_method == "continuity" and params.delta > 0:
         density_terms.append(f"delta-SPH (Molteni & Colagrossi 2009, delta={params.delta})")
     density_terms.append("Tait pressure")
+    if params.shifting:
+        density_terms.append("particle shifting vector (Sun et al. 2017)")
     force_terms = ["pressure gradient (symmetric)"]
     if params.alpha > 0:
         force_terms.append(f"artificial viscosity (Monaghan 1992, alpha={params.alpha})")

@@ -45,6 +45,8 @@ PARAMETER_DOCS: dict[str, str] = {
     "domain": "domain bounds (lo, hi) [m]; default the particles' bounding box with a margin",
     "on_leave": "what happens to a particle leaving the domain: 'stop' (default) or 'drop'",
     "density_band": "largest allowed |rho/rho0 - 1| before the run stops; default 0.5",
+    "shifting": "particle shifting of Sun et al. (2017) for flows without a free surface: "
+    "dr = -CFL Ma (2h)^2 sum_b V_b [1 + 0.2 (W_ab/W(dx))^4] grad W_ab, Ma = u_ref/c0; default False",
     "damping_time": "settling phase [s]: for t < damping_time velocities are damped at a rate "
     "10/damping_time (1 - t/damping_time) that falls to zero; default 0 (off)",
 }
@@ -187,6 +189,10 @@ class Scene:
             if number >= 1.0:
                 raise _fail(name, value, "expected 0 < density_band < 1")
             return number
+        if name == "shifting":
+            if not isinstance(value, bool):
+                raise _fail(name, value, "expected True or False")
+            return value
         if name == "kernel":
             return _choice(name, value, KERNELS)
         if name == "density_method":
@@ -328,6 +334,8 @@ class Scene:
         if alpha is None:
             alpha = 0.0 if nu > 0 else 0.02
         h_over_dx = p.get("h_over_dx") or DEFAULT_H_OVER_DX[kernel]
+        if p.get("shifting") and u_ref <= 0:
+            raise _fail("shifting", True, "particle shifting needs u_ref > 0 (it sets Ma = u_ref/c0)")
         periodic = p.get("periodic", ())
         domain = p.get("domain")
         if periodic and domain is None:
@@ -355,6 +363,7 @@ class Scene:
             on_leave=p.get("on_leave", "stop"),
             density_band=p.get("density_band", 0.5),
             damping_time=p.get("damping_time", 0.0),
+            shifting=p.get("shifting", False),
             derived=sources,
         )
 
@@ -394,6 +403,7 @@ class Parameters:
     on_leave: str
     density_band: float
     damping_time: float
+    shifting: bool
     derived: dict[str, str]
 
     def damping_rate(self, t: float) -> float:

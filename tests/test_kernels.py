@@ -1,0 +1,91 @@
+"""Both smoothing kernels are normalised, have support 2h, and dW/dr is the derivative of W."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from twinsph.reference.kernels import CUBIC, WENDLAND, kernel_dwdr, kernel_norm, kernel_w
+
+KERNELS = [pytest.param(WENDLAND, id="wendland"), pytest.param(CUBIC, id="cubic")]
+
+
+def _w(kernel_id, r, h, dim):
+    alpha_d = kernel_norm(kernel_id, dim, h)
+    return np.array([kernel_w(kernel_id, float(ri) / h, alpha_d) for ri in np.ravel(r)])
+
+
+def _dwdr(kernel_id, r, h, dim):
+    alpha_d = kernel_norm(kernel_id, dim, h)
+    return np.array([kernel_dwdr(kernel_id, float(ri) / h, alpha_d, h) for ri in np.ravel(r)])
+
+
+def _simpson(y, dx):
+    """Composite Simpson's rule on an odd number of equally spaced samples."""
+    assert len(y) % 2 == 1
+    return dx / 3.0 * (y[0] + y[-1] + 4.0 * y[1:-1:2].sum() + 2.0 * y[2:-1:2].sum())
+
+
+@pytest.mark.parametrize("kernel_id", KERNELS)
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("h", [0.013, 1.0, 2.5])
+def test_kernel_integrates_to_one_radially(kernel_id, dim, h):
+    # int W dV = int_0^2h W(r) S_d r^(d-1) dr, S_2 = 2 pi, S_3 = 4 pi; the grid has a node
+    # at r = h (the cubic spline's knot) and runs past 2h to catch any tail
+    intervals = 4000
+    r = np.linspace(0.0, 3.0 * h, 3 * intervals // 2 + 1)
+    shell = 2.0 * math.pi * r if dim == 2 else 4.0 * math.pi * r * r
+    total = _simpson(_w(kernel_id, r, h, dim) * shell, r[1] - r[0])
+    assert total == pytest.approx(1.0, rel=1e-9, abs=0.0)
+
+
+@pytest.mark.parametrize("kernel_id", KERNELS)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_kernel_sum_over_a_cartesian_lattice_is_one(kernel_id, dim):
+    # sum_b W(r_ab) dx^d over a lattice of spacing dx = h/8 around a point off the lattice
+    h = 0.04
+    dx = h / 8.0
+    offsets = np.arange(-17, 18) * dx
+    grids = np.meshgrid(*[offsets] * dim, indexing="ij")
+    point = np.array([0.3, 0.17, 0.41][:dim]) * dx
+    r = np.sqrt(sum((g - p) ** 2 for g, p in zip(grids, point, strict=True))).ravel()
+    total = _w(kernel_id, r, h, dim).sum() * dx**dim
+    assert total == pytest.approx(1.0, rel=1e-3)
+
+
+@pytest.mark.parametrize("kernel_id", KERNELS)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_kernel_and_its_derivative_vanish_at_and_beyond_q_2(kernel_id, dim):
+    h = 0.03
+    alpha_d = kernel_norm(kernel_id, dim, h)
+    for q in (2.0, 2.0 + 1e-12, 2.5, 3.0, 17.0):
+        assert kernel_w(kernel_id, q, alpha_d) == 0.0
+        assert kernel_dwdr(kernel_id, q, alpha_d, h) == 0.0
+    # and is positive, decreasing and continuous up to the edge
+    q_inside = np.linspace(0.0, 2.0 - 1e-9, 500)
+    w = np.array([kernel_w(kernel_id, q, alpha_d) for q in q_inside])
+    assert np.all(w > 0.0)
+    assert np.all(np.diff(w) < 0.0)
+    assert kernel_w(kernel_id, 2.0 - 1e-6, alpha_d) < 1e-12 * alpha_d
+
+
+@pytest.mark.parametrize("kernel_id", KERNELS)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dwdr_matches_central_difference_of_w(kernel_id, dim):
+    h = 0.021
+    q = np.linspace(0.05, 1.95, 191)
+    r = q * h
+    step = 1e-5 * h
+    fd = (_w(kernel_id, r + step, h, dim) - _w(kernel_id, r - step, h, dim)) / (2.0 * step)
+    exact = _dwdr(kernel_id, r, h, dim)
+    assert np.all(exact < 0.0)
+    np.testing.assert_allclose(exact, fd, rtol=1e-6, atol=0.0)
+
+
+@pytest.mark.parametrize("kernel_id", KERNELS)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dwdr_is_zero_at_the_centre(kernel_id, dim):
+    h = 0.02
+    alpha_d = kernel_norm(kernel_id, dim, h)
+    assert kernel_dwdr(kernel_id, 0.0, alpha_d, h) == 0.0

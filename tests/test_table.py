@@ -1,0 +1,335 @@
+"""The linked-list cell table finds exactly the neighbour pairs brute force finds, in O(N)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from twinsph.reference.table import (
+    MAX_NEIGHBOUR_CELLS,
+    brute_force_pairs,
+    build_table,
+    count_candidates,
+    make_grid,
+    n_cells,
+    neighbour_cells,
+    table_pairs,
+)
+
+from twinsph.particles import FLUID, LOST
+
+
+def _table(x, lo, hi, support, periodic_axes=(), kind=None):
+    """Grid and filled linked lists for points x (n, d)."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    n = len(x)
+    grid = make_grid(lo, hi, support, periodic_axes)
+    head = np.full(n_cells(grid), -1, np.int64)
+    next_in_cell = np.full(n, -1, np.int64)
+    cell_of = np.full(n, -1, np.int64)
+    if kind is None:
+        kind = np.full(n, FLUID, np.int8)
+    outside = build_table(x, kind, grid, head, next_in_cell, cell_of)
+    return grid, head, next_in_cell, cell_of, outside
+
+
+def _sorted_pairs(pairs: np.ndarray) -> np.ndarray:
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def _numpy_pairs(x, periodic, box_length, support) -> np.ndarray:
+    """Independent all-pairs search: minimum image on periodic axes, r < support."""
+    d = x[:, None, :] - x[None, :, :]
+    for axis in range(x.shape[1]):
+        if periodic[axis]:
+            length = box_length[axis]
+            d[..., axis] -= length * np.floor(d[..., axis] / length + 0.5)
+    r2 = np.sum(d * d, axis=-1)
+    np.fill_diagonal(r2, np.inf)
+    a, b = np.nonzero(r2 < support * support)
+    return _sorted_pairs(np.stack([a, b], axis=1))
+
+
+def _assert_table_matches_brute_force(x, lo, hi, support, periodic_axes):
+    grid, head, next_in_cell, cell_of, outside = _table(x, lo, hi, support, periodic_axes)
+    assert outside == 0
+    found = _sorted_pairs(table_pairs(x, grid, head, next_in_cell, cell_of))
+    brute = _sorted_pairs(
+        brute_force_pairs(x, cell_of >= 0, grid.periodic, grid.box_length, support)
+    )
+    assert found.shape == brute.shape
+    assert np.array_equal(found, brute)
+    return grid, found
+
+
+def _random_points(rng, n, lo, hi):
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    x = lo + rng.random((n, len(lo))) * (hi - lo)
+    return np.minimum(x, np.nextafter(hi, lo))  # [lo, hi)
+
+
+# ------------------------------------------------------------------ random point sets
+CASES = [
+    # dim, periodic axes, seed
+    (2, (), 1),
+    (2, (0,), 2),
+    (2, (1,), 3),
+    (2, (0, 1), 4),
+    (3, (), 5),
+    (3, (2,), 6),
+    (3, (0, 2), 7),
+    (3, (0, 1, 2), 8),
+]
+
+
+@pytest.mark.parametrize("dim, periodic_axes, seed", CASES)
+def test_table_pairs_equal_brute_force_pairs_on_random_points(dim, periodic_axes, seed):
+    rng = np.random.default_rng(seed)
+    support = 0.1
+    lo = np.array([0.0, -0.2, 0.3][:dim])
+    # a length that is not a whole number of supports on every axis
+    hi = lo + np.array([0.53, 0.41, 0.37][:dim])
+    n = 600 if dim == 2 else 1200
+    x = _random_points(rng, n, lo, hi)
+    grid, found = _assert_table_matches_brute_force(x, lo, hi, support, periodic_axes)
+    assert len(found) > n  # the comparison is not vacuous
+    if periodic_axes:
+        # some pairs reach across a periodic face
+        d = np.abs(x[found[:, 0]] - x[found[:, 1]])
+        assert (d[:, list(periodic_axes)] > support).any()
+
+
+@pytest.mark.parametrize("dim, periodic_axes, seed", CASES)
+def test_brute_force_oracle_agrees_with_numpy_minimum_image(dim, periodic_axes, seed):
+    rng = np.random.default_rng(100 + seed)
+    support = 0.1
+    lo = np.zeros(dim)
+    hi = np.array([0.47, 0.35, 0.33][:dim])
+    x = _random_points(rng, 300, lo, hi)
+    grid = make_grid(lo, hi, support, periodic_axes)
+    active = np.ones(len(x), dtype=np.bool_)
+    brute = _sorted_pairs(brute_force_pairs(x, active, grid.periodic, grid.box_length, support))
+    assert np.array_equal(brute, _numpy_pairs(x, grid.periodic, grid.box_length, support))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    dim=st.sampled_from([2, 3]),
+    n=st.integers(min_value=0, max_value=150),
+    periodic_mask=st.integers(min_value=0, max_value=7),
+    cells=st.lists(st.integers(min_value=3, max_value=6), min_size=3, max_size=3),
+    stretch=st.floats(min_value=0.0, max_value=0.99),
+    seed=st.integers(min_value=0, max_value=2**32 - 1),
+)
+def test_table_pairs_equal_brute_force_pairs_property(dim, n, periodic_mask, cells, stretch, seed):
+    rng = np.random.default_rng(seed)
+    support = 0.05
+    periodic_axes = tuple(a for a in range(dim) if periodic_mask >> a & 1)
+    lo = rng.uniform(-1.0, 1.0, dim)
+    hi = lo + (np.array(cells[:dim]) + stretch) * support
+    x = _random_points(rng, n, lo, hi)
+    _assert_table_matches_brute_force(x, lo, hi, support, periodic_axes)
+
+
+# ------------------------------------------------------------------ lattices
+@pytest.mark.parametrize("periodic_axes", [(), (0,), (0, 1)])
+@pytest.mark.parametrize("spacing_over_support", [0.5, 1.0 / 3.0, 1.0])
+def test_table_pairs_equal_brute_force_on_lattice_with_points_on_cell_faces_2d(
+    periodic_axes, spacing_over_support
+):
+    support = 0.1
+    count = 3 * round(1 / spacing_over_support) * 2  # a whole number of cells per axis
+    spacing = support * spacing_over_support
+    lo = np.array([0.0, 0.0])
+    hi = lo + count * spacing
+    axis = lo[0] + np.arange(count) * spacing  # points on the cell faces k * support
+    x = np.stack([g.ravel() for g in np.meshgrid(axis, axis, indexing="ij")], axis=1)
+    _, found = _assert_table_matches_brute_force(x, lo, hi, support, periodic_axes)
+    assert len(found) > 0
+
+
+@pytest.mark.parametrize("periodic_axes", [(), (1,), (0, 1, 2)])
+def test_table_pairs_equal_brute_force_on_lattice_with_points_on_cell_faces_3d(
+    periodic_axes,
+):
+    support = 0.1
+    spacing = 0.05
+    count = 12
+    lo = np.array([0.2, -0.3, 0.0])
+    hi = lo + count * spacing
+    axes = [lo[k] + np.arange(count) * spacing for k in range(3)]
+    x = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+    _, found = _assert_table_matches_brute_force(x, lo, hi, support, periodic_axes)
+    assert len(found) > 0
+
+
+# ------------------------------------------------------------------ table structure
+def test_particles_outside_the_grid_get_no_cell_and_are_counted():
+    lo, hi, support = np.zeros(2), np.array([0.5, 0.5]), 0.1
+    x = np.array(
+        [
+            [0.25, 0.25],  # inside
+            [-0.01, 0.25],  # below lo
+            [0.25, 0.5 + 1e-9],  # above hi: the grid ends at 5 cells = 0.5
+            [np.nan, 0.1],  # not a number
+            [0.05, 0.45],  # inside
+            [0.3, -1.0],  # below lo
+        ]
+    )
+    kind = np.full(len(x), FLUID, np.int8)
+    grid, head, next_in_cell, cell_of, outside = _table(x, lo, hi, support, kind=kind)
+    assert outside == 4
+    assert np.array_equal(cell_of < 0, [False, True, True, True, False, True])
+    listed = _walk(head, next_in_cell)
+    assert sorted(i for members in listed.values() for i in members) == [0, 4]
+
+
+def test_lost_particles_get_no_cell_and_are_not_counted_outside():
+    lo, hi, support = np.zeros(2), np.array([0.5, 0.5]), 0.1
+    x = np.array([[0.25, 0.25], [0.1, 0.1], [-5.0, 0.0]])
+    kind = np.array([FLUID, LOST, LOST], np.int8)
+    grid, head, next_in_cell, cell_of, outside = _table(x, lo, hi, support, kind=kind)
+    assert outside == 0
+    assert np.array_equal(cell_of, [cell_of[0], -1, -1]) and cell_of[0] >= 0
+    assert sorted(i for m in _walk(head, next_in_cell).values() for i in m) == [0]
+
+
+def _walk(head, next_in_cell) -> dict[int, list[int]]:
+    """The members of every non-empty cell, in list order."""
+    out = {}
+    for cell in np.flatnonzero(head >= 0):
+        members, i = [], head[cell]
+        while i >= 0:
+            members.append(int(i))
+            i = next_in_cell[i]
+            assert len(members) <= len(next_in_cell), "cycle in a linked list"
+        out[int(cell)] = members
+    return out
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_each_linked_list_runs_in_ascending_index_order_and_holds_its_cell(dim):
+    rng = np.random.default_rng(11 + dim)
+    lo, hi, support = np.zeros(dim), np.full(dim, 0.4), 0.1
+    x = _random_points(rng, 500, lo, hi)
+    grid, head, next_in_cell, cell_of, _ = _table(x, lo, hi, support)
+    lists = _walk(head, next_in_cell)
+    for cell, members in lists.items():
+        assert members == sorted(members)
+        assert np.all(cell_of[members] == cell)
+    every = sorted(i for members in lists.values() for i in members)
+    assert every == list(range(len(x)))  # each particle in exactly one list
+
+
+def test_cell_hash_is_row_major_over_x_y_z_3d():
+    rng = np.random.default_rng(21)
+    lo = np.array([-0.1, 0.2, 0.05])
+    hi = lo + np.array([0.55, 0.33, 0.71])  # nx, ny, nz = 6, 4, 8 cells
+    support = 0.1
+    x = _random_points(rng, 800, lo, hi)
+    grid, head, next_in_cell, cell_of, _ = _table(x, lo, hi, support)
+    nx, ny, nz = (int(s) for s in grid.shape)
+    assert (nx, ny, nz) == (6, 4, 8)
+    c = np.floor((x - lo) / grid.cell_size).astype(np.int64)
+    assert np.array_equal(cell_of, (c[:, 0] * ny + c[:, 1]) * nz + c[:, 2])
+
+
+def test_cell_hash_is_row_major_over_x_y_2d_periodic():
+    rng = np.random.default_rng(22)
+    lo = np.array([0.0, 0.0])
+    hi = np.array([0.35, 0.62])  # periodic x: 3 cells of 0.35/3; free y: 7 cells of 0.1
+    support = 0.1
+    x = _random_points(rng, 400, lo, hi)
+    grid, head, next_in_cell, cell_of, _ = _table(x, lo, hi, support, periodic_axes=(0,))
+    nx, ny = (int(s) for s in grid.shape)
+    assert (nx, ny) == (3, 7)
+    c = np.floor((x - lo) / grid.cell_size).astype(np.int64)
+    assert np.array_equal(cell_of, c[:, 0] * ny + c[:, 1])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_neighbour_cells_are_the_3_pow_d_cells_around_wrapped_on_periodic_axes(dim):
+    lo = np.zeros(dim)
+    hi = np.array([0.4, 0.3, 0.5][:dim])  # 4 x 3 x 5 cells, free or periodic
+    for periodic_axes in [(), tuple(range(dim)), (0,)]:
+        grid = make_grid(lo, hi, 0.1, periodic_axes)
+        shape = tuple(int(s) for s in grid.shape)
+        assert min(shape) >= 3 and n_cells(grid) == np.prod(shape)
+        out = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
+        for centre in itertools.product(*[range(s) for s in shape]):
+            h = int(np.ravel_multi_index(centre, shape))
+            count = neighbour_cells(h, grid, out)
+            expected = set()
+            for offset in itertools.product((-1, 0, 1), repeat=dim):
+                c = [centre[k] + offset[k] for k in range(dim)]
+                for k in range(dim):
+                    if k in periodic_axes:
+                        c[k] %= shape[k]
+                if all(0 <= c[k] < shape[k] for k in range(dim)):
+                    expected.add(int(np.ravel_multi_index(c, shape)))
+            assert count == len(expected)
+            assert sorted(out[:count].tolist()) == sorted(expected)
+
+
+# ------------------------------------------------------------------ O(N), counted
+def _periodic_lattice(dim, cells_per_axis, per_cell_per_axis, support):
+    """A fully periodic lattice: box of `cells_per_axis` cells of edge `support`, particles
+    at cell-centred lattice points, `per_cell_per_axis` of them per cell per axis."""
+    spacing = support / per_cell_per_axis
+    count = cells_per_axis * per_cell_per_axis
+    axis = (np.arange(count) + 0.5) * spacing
+    x = np.stack([g.ravel() for g in np.meshgrid(*[axis] * dim, indexing="ij")], axis=1)
+    hi = np.full(dim, cells_per_axis * support)
+    return x, np.zeros(dim), hi
+
+
+def _numpy_candidates(x, grid):
+    """Particles in the 3^d cells around each particle's cell (fully periodic grid)."""
+    shape = tuple(int(s) for s in grid.shape)
+    cell = np.floor((x - grid.lo) / grid.cell_size).astype(np.int64)
+    occupancy = np.zeros(shape, np.int64)
+    np.add.at(occupancy, tuple(cell.T), 1)
+    around = np.zeros(shape, np.int64)
+    for offset in itertools.product((-1, 0, 1), repeat=len(shape)):
+        around += np.roll(occupancy, offset, axis=tuple(range(len(shape))))
+    return around[tuple(cell.T)]
+
+
+def _mean_candidates(dim, cells_per_axis, per_cell_per_axis=3):
+    support = 0.1
+    x, lo, hi = _periodic_lattice(dim, cells_per_axis, per_cell_per_axis, support)
+    grid, head, next_in_cell, cell_of, outside = _table(
+        x, lo, hi, support, periodic_axes=tuple(range(dim))
+    )
+    assert outside == 0
+    candidates = count_candidates(x, grid, head, next_in_cell, cell_of)
+    assert np.array_equal(candidates, _numpy_candidates(x, grid))
+    return len(x), float(candidates.mean())
+
+
+def _assert_linear(sizes_means):
+    sizes = np.array([n for n, _ in sizes_means], float)
+    means = np.array([m for _, m in sizes_means])
+    assert sizes.max() / sizes.min() > 50  # about 1e3 to 1e5 particles
+    # the table's work per particle does not grow with N ...
+    assert (means.max() - means.min()) / means.mean() < 0.01
+    # ... while brute force examines N - 1 candidates per particle
+    brute = sizes - 1
+    ratio = brute / means
+    assert np.all(np.diff(ratio) > 0)
+    assert ratio[-1] / ratio[0] == pytest.approx(brute[-1] / brute[0], rel=0.01)
+    assert ratio[-1] > 100
+
+
+def test_candidates_per_particle_do_not_grow_with_n_on_periodic_lattices_2d():
+    # 3 x 3 particles per cell; N = (3 k)^2 from 1089 to 99225
+    _assert_linear([_mean_candidates(2, k) for k in (11, 25, 50, 105)])
+
+
+def test_candidates_per_particle_do_not_grow_with_n_on_periodic_lattices_3d():
+    # 2 x 2 x 2 particles per cell; N = (2 k)^3 from 1000 to 97336
+    _assert_linear([_mean_candidates(3, k, per_cell_per_axis=2) for k in (5, 10, 18, 23)])
