@@ -6,6 +6,16 @@ Public API: `Scene` (the scene model, SI units), `simulate` (run a scene on a ba
 
 __version__ = "0.1.0"
 
+from pathlib import Path as _Path
+
+# pyproject maps the checkout's reference/, gpu/ and cases/ folders to twinsph.reference,
+# twinsph.gpu and twinsph.cases. When this package is imported from a source checkout (for
+# example `python -m pytest` run at the repository root, where ./twinsph shadows the
+# installed copy), let the subpackages be found in those folders too.
+_checkout = _Path(__file__).resolve().parent.parent
+if (_checkout / "pyproject.toml").is_file() and (_checkout / "reference" / "__init__.py").is_file():
+    __path__.append(str(_checkout))  # noqa: F821 (the package's own __path__)
+
 from .driver import Simulation, SimulationResult, simulate  # noqa: E402
 from .faults import SimulationFault  # noqa: E402
 from .scene import PARAMETER_DOCS, Scene  # noqa: E402

@@ -173,6 +173,7 @@ class Simulation:
                        "{postfix}")
         start_steps = self.steps
         wall_start = time.perf_counter()
+        last_refresh = 0.0
         if recorder is not None:
             recorder.sample(self, force=True)
         try:
@@ -189,7 +190,8 @@ class Simulation:
                 self._check()
                 if recorder is not None:
                     recorder.sample(self)
-                if bar is not None:
+                if bar is not None and time.perf_counter() - last_refresh > 0.2:
+                    last_refresh = time.perf_counter()
                     bar.n = min(self.t, t_end)
                     elapsed = time.perf_counter() - wall_start
                     bar.set_postfix_str(
@@ -200,6 +202,7 @@ class Simulation:
                     bar.refresh()
         finally:
             if bar is not None:
+                bar.n = min(self.t, t_end)
                 bar.close()
         if recorder is not None:
             recorder.sample(self, force=True)
