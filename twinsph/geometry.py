@@ -2,7 +2,12 @@
 
 Spacing choices (SI units):
 - fluid: a Cartesian lattice of spacing dx, particles at lo + (i + 1/2) dx, mass rho0 dx^d;
-- walls: each face of a tank is its own lattice spanning the whole face, edges included,
+- walls: a tank's wall particles sit one spacing dx outside its given faces (floor at
+  lo[1] - dx, side walls at lo - dx and hi + dx): the repulsive force holds the first fluid
+  layer off a wall at about 1.3-1.4 dx (measured in a still tank), so fluid that fills the
+  tank up to its faces starts close to that balance instead of being thrown off the walls
+  (starting it flush at dx/2 gave a dam-break front 30% ahead of the experiment, 12% with
+  the gap). Each face is its own lattice spanning the whole face, edges included,
   with spacing L / ceil(L / dx) <= dx along each face direction; faces meeting at an edge
   both keep their edge row, each with its own normal, so the tangential weights of one face
   sum to one right up to the edge. A wall particle carries the mass of a fluid particle,
@@ -203,7 +208,9 @@ def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies
         add(part.x, part.v, np.full(len(part.x), params.rho0), m_fluid, FLUID, -1,
             no_frame(len(part.x)))
     for tank in scene.tanks:
-        walls = box_faces(tank.lo, tank.hi, dx, inward=True, open_top=True)
+        lo, hi = np.asarray(tank.lo) - dx, np.asarray(tank.hi) + dx
+        hi[1] = tank.hi[1]  # the open top stays where it was asked for
+        walls = box_faces(lo, hi, dx, inward=True, open_top=True)
         n = len(walls.x)
         add(walls.x, np.zeros((n, dim)), np.full(n, params.rho0), m_fluid, WALL, -1, walls)
 

@@ -250,9 +250,11 @@ class Scene:
         return self
 
     def add_tank(self, lo, hi) -> Scene:
-        """An open-top box of wall particles: floor at lo[1], side walls at lo/hi of the others.
+        """An open-top tank whose inside is the box [lo, hi]: fluid may fill it up to its faces.
 
-        Wall particles carry unit normals pointing into the tank.
+        The wall particles sit one spacing dx outside the faces (floor at lo[1] - dx, side
+        walls at lo - dx and hi + dx on the other axes), near where the repulsive force holds
+        the first fluid layer, and carry unit normals pointing into the tank.
         """
         lo_v, hi_v = _box("tank", lo, hi, self.dim)
         self.tanks.append(Tank(lo_v, hi_v))
