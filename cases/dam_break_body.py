@@ -3,12 +3,14 @@
 The column and tank are those of `dam-break` (same parameters, presets, dx, t_end and c0).
 A rigid box (a rectangle in 2D; in 3D a box centred in z, `body_depth_z` deep, by default as
 deep as it is wide, so the water flows round it as well as over it) stands on the dry floor
-downstream of the column, its centre at x = body_position_x.
+downstream of the column, its centre at x = body_position_x. The default box, a/2 square
+(10 dx), ran the default 2D case to t_end on the reference backend; an a/4 box (5 dx)
+tumbled against the floor and crushed a fluid particle out of the density band at 0.28 s.
 
 The box does not touch the floor: the repulsive boundary law holds it off (Monaghan 2005,
 FORMULAS.md 6.2). It starts at the gap above the floor's particle row where that law carries
 its weight, so it rests there instead of being thrown up at the start (placed one dx above
-the row, the default box left the floor at 1.2 m/s); at the defaults the gap is 2.4 dx. With
+the row, a box left the floor at 1.2 m/s); at the defaults the gap is 2.2 dx. With
 density 800 kg/m^3 the box floats once the water around it is 0.8 of its height deep, so
 the wave lifts it as well as pushing it.
 """
@@ -27,7 +29,7 @@ from .spec import Case, Param, invalid
 
 PARAMETERS = {
     **dam_break.PARAMETERS,
-    "body_size": Param(None, "box width and height (w, h) [m]; default (a/4, a/4)", "size_or_none"),
+    "body_size": Param(None, "box width and height (w, h) [m]; default (a/2, a/2)", "size_or_none"),
     "body_position_x": Param(
         None,
         "x of the box centre [m]; default 0.625 L (2.5 a in the default 4a tank)",
@@ -48,7 +50,7 @@ def derive(p: dict, dim: int) -> None:
     dam_break.derive(p, dim)
     a, length = p["column_width"], p["tank_length"]
     if p["body_size"] is None:
-        p["body_size"] = (0.25 * a, 0.25 * a)
+        p["body_size"] = (0.5 * a, 0.5 * a)
     if p["body_position_x"] is None:
         p["body_position_x"] = 0.625 * length
     w, h = p["body_size"]

@@ -23,7 +23,7 @@ A = 0.146  # dam-break column width [m]
 #: Coarse settings per case that keep every 3D scene small.
 COARSE = {
     "dam-break": {"dx": A / 8},
-    "dam-break-body": {"dx": A / 8, "body_size": (0.5 * A, 0.5 * A)},
+    "dam-break-body": {"dx": A / 8},
     "water-entry": {"dx": 0.11 / 5},
     "hydrostatic": {"dx": 0.5 / 8},
     "taylor-green": {2: {"dx": 1.0 / 16}, 3: {"dx": 2.0 * math.pi / 12}},
