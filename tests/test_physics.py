@@ -86,11 +86,11 @@ def test_taylor_green_decay_rate_within_10_percent():
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "Monaghan (2005) repulsive walls with continuity density: the pressure gradient of the "
-    "fluid next to a wall is cut by the kernel and the wall force is normal only, so the "
-    "layers within 2h of the floor carry part of the weight on the wall force (bottom layer "
-    "pressure ~10-27% low) and a circulation runs along the side walls (max speed ~0.05-0.08 "
-    "sqrt(gH) at 2 s). See the issue's closing note."))
+    "Monaghan (2005) repulsive walls with continuity density: the pressure gradient next to "
+    "a wall is cut by the kernel and the wall force is normal only, so the wall force carries "
+    "part of the weight of the layers within 2h of the floor (bottom layer pressure 8% of "
+    "rho0 g H low at 2 s; the layers above within 4.2%) and a circulation runs along the side "
+    "walls (max speed 0.089 sqrt(gH) at 2 s, decaying). Measured 2026-12-13."))
 def test_hydrostatic_tank_pressure_and_stillness():
     """H = 0.5 m, dx = H/25, t = 2 s: pressure averaged in layers more than 3h from the side
     walls within 5% of rho0 g H of rho0 g (H - y) at every depth; no particle lost; the

@@ -121,11 +121,12 @@ class Simulation:
         """
         dt = self._dt
         if self.plan.integrator == "verlet":
+            half_dt = 0.5 * dt  # one device op on the GPU, so computed once
             self._update("kick", dt)
             if self.plan.density_method == "continuity":
-                self._stage("compute_density_pressure", 0.5 * dt)
+                self._stage("compute_density_pressure", half_dt)
             self._update("drift", dt)
-            self._evaluate(density_step=0.5 * dt)
+            self._evaluate(density_step=half_dt)
             self._update("kick", dt)
         else:
             self._update("predict", dt)

@@ -1,0 +1,162 @@
+#!/usr/bin/env bash
+# The GPU check, run on a machine with a CUDA device (the device machine: $OUT is where its
+# files come back from; elsewhere they go to benchmarks/results/local).
+#
+#   bash benchmarks/gpu_check.sh            # tests, then timings
+#   TWINSPH_BENCH_ONLY=1 bash benchmarks/gpu_check.sh
+#   TWINSPH_BENCH_SIZES="1e4 1e5" bash benchmarks/gpu_check.sh
+#
+# 1. installs the project (pip -e, no dependencies: the image has them);
+# 2. prints the card (nvidia-smi -L);
+# 3. runs the GPU tests, output tee'd to $OUT/gpu_tests.log;
+# 4. times one full time step of a 2D dam break at ~1e4, ~1e5, ~1e6 particles on the GPU
+#    (float32 and float64: median of 7 timed batches of steps after warm-up, between CUDA
+#    events, so the device's own queue is included) and on the serial reference on the
+#    same machine (median of a few steps after warm-up at 1e4 and 1e5; at 1e6 only 2 steps,
+#    each of which takes seconds), and writes $OUT/gpu_bench.json (card, date, command,
+#    git commit, ns per particle-step).
+set -uo pipefail
+cd "$(dirname "$0")/.."
+OUT="${OUT:-benchmarks/results/local}"
+mkdir -p "$OUT"
+export PYTHONUNBUFFERED=1
+
+python -m pip install --no-deps --no-build-isolation -e . -q 2>&1 | tail -2
+nvidia-smi -L | tee "$OUT/nvidia-smi.txt"
+
+status=0
+if [ -z "${TWINSPH_BENCH_ONLY:-}" ]; then
+    python -m pytest -m gpu tests/test_gpu.py -v -rA ${TWINSPH_TEST_ARGS:-} 2>&1 \
+        | tee "$OUT/gpu_tests.log"
+    status=${PIPESTATUS[0]}
+fi
+
+python - "$OUT" "$0 $*" <<'PY' 2>&1 | tee "$OUT/gpu_bench.log"
+import datetime
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+import cupy
+
+from twinsph import Simulation, cases
+
+out, command = sys.argv[1], sys.argv[2]
+sizes = [float(s) for s in os.environ.get("TWINSPH_BENCH_SIZES", "1e4 1e5 1e6").split()]
+COLUMN = 0.146  # dam-break column width a [m]; the column is a x 2a, so N_fluid = 2 (a/dx)^2
+
+
+def scene_for(n_fluid):
+    dx = COLUMN * (2.0 / n_fluid) ** 0.5
+    return cases.get("dam-break", 2, dx=dx)
+
+
+def time_gpu(scene, precision, batch, repeats=7):
+    pool = cupy.get_default_memory_pool()
+    pool.free_all_blocks()
+    before = pool.used_bytes()
+    sim = Simulation(scene, backend="gpu", precision=precision)
+    time_gpu.bytes_per_particle = (pool.used_bytes() - before) / sim.particle_counts["total"]
+    for _ in range(20):  # warm-up: CuPy's pool, caches, the clocks of the card
+        sim.step()
+    cupy.cuda.Device().synchronize()
+    start, end = cupy.cuda.Event(), cupy.cuda.Event()
+    per_step, enqueue = [], []
+    for _ in range(repeats):
+        start.record()
+        t0 = time.perf_counter()
+        for _ in range(batch):
+            sim.step()
+        enqueue.append((time.perf_counter() - t0) / batch)
+        end.record()
+        end.synchronize()
+        per_step.append(cupy.cuda.get_elapsed_time(start, end) * 1e-3 / batch)
+    sim._read_clock()
+    sim._check()
+    return (sim.particle_counts["total"], statistics.median(per_step), per_step,
+            statistics.median(enqueue))
+
+
+def time_reference(scene, steps):
+    sim = Simulation(scene, backend="reference")
+    sim.step()  # warm-up (the first advect compiles)
+    per_step = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        sim.step()
+        per_step.append(time.perf_counter() - t0)
+    return sim.particle_counts["total"], statistics.median(per_step), per_step
+
+
+rows = []
+for size in sizes:
+    scene = scene_for(size)
+    for precision in ("float32", "float64"):
+        batch = 50 if size <= 2e5 else 10
+        n, median, samples, enqueue = time_gpu(scene, precision, batch)
+        rows.append({"backend": "gpu", "precision": precision, "n_particles": n,
+                     "h_over_dx": 1.5,
+                     "seconds_per_step": median, "ns_per_particle_step": median / n * 1e9,
+                     "device_bytes_per_particle": time_gpu.bytes_per_particle,
+                     "host_enqueue_s_per_step": enqueue,
+                     "samples_s": samples, "steps_per_sample": batch})
+        print(f"gpu {precision} N={n}: {median * 1e3:.3f} ms/step, "
+              f"{median / n * 1e9:.2f} ns/particle-step (host enqueue "
+              f"{enqueue * 1e3:.3f} ms/step)", flush=True)
+    steps = 10 if size <= 2e4 else (4 if size <= 2e5 else 2)
+    n, median, samples = time_reference(scene, steps)
+    rows.append({"backend": "reference", "precision": "float64", "n_particles": n,
+                 "seconds_per_step": median, "ns_per_particle_step": median / n * 1e9,
+                 "samples_s": samples, "steps_per_sample": 1})
+    print(f"reference N={n}: {median * 1e3:.1f} ms/step, {median / n * 1e9:.1f} "
+          f"ns/particle-step ({steps} steps)", flush=True)
+
+# DualSPHysics's 2D dam break runs Wendland at h/dp = 1.414: the same at the largest size.
+scene = cases.get("dam-break", 2, dx=COLUMN * (2.0 / max(sizes)) ** 0.5, h_over_dx=1.414)
+for precision in ("float32", "float64"):
+    n, median, samples, enqueue = time_gpu(scene, precision, 10)
+    rows.append({"backend": "gpu", "precision": precision, "n_particles": n, "h_over_dx": 1.414,
+                 "seconds_per_step": median, "ns_per_particle_step": median / n * 1e9,
+                 "device_bytes_per_particle": time_gpu.bytes_per_particle,
+                 "host_enqueue_s_per_step": enqueue, "samples_s": samples,
+                 "steps_per_sample": 10})
+    print(f"gpu {precision} h/dx=1.414 N={n}: {median / n * 1e9:.2f} ns/particle-step",
+          flush=True)
+
+props = cupy.cuda.runtime.getDeviceProperties(0)
+name = props["name"].decode() if isinstance(props["name"], bytes) else str(props["name"])
+commit = os.environ.get("TWINSPH_GIT_COMMIT")
+if not commit:
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                check=True).stdout.strip()
+    except Exception:
+        commit = "unknown"
+record = {
+    "card": name,
+    "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    "command": command,
+    "git_commit": commit,
+    "cupy": cupy.__version__,
+    "cuda_runtime": cupy.cuda.runtime.runtimeGetVersion(),
+    "case": "dam-break 2D (twinsph.cases), from rest",
+    "timing": "GPU: median of 7 batches of steps between CUDA events after 20 warm-up "
+              "steps (host_enqueue: the host's time to issue a step; when it is close to "
+              "the step time, the step is bound by Python and launch overhead, not the "
+              "card); reference: median of single steps (host clock) after one warm-up step",
+    "rows": rows,
+}
+with open(os.path.join(out, "gpu_bench.json"), "w") as f:
+    json.dump(record, f, indent=2)
+print()
+print(f"{'backend':>10} {'precision':>9} {'h/dx':>6} {'N':>9} {'ms/step':>10} "
+      f"{'ns/(particle step)':>19} {'B/particle':>10}")
+for r in rows:
+    print(f"{r['backend']:>10} {r['precision']:>9} {r.get('h_over_dx', 1.5):>6} "
+          f"{r['n_particles']:>9} {r['seconds_per_step'] * 1e3:>10.3f} "
+          f"{r['ns_per_particle_step']:>19.2f} {r.get('device_bytes_per_particle', 0):>10.0f}")
+PY
+exit "$status"

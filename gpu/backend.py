@@ -1,0 +1,213 @@
+"""The GPU backend: the CuPy/CUDA stages behind the interface the driver calls.
+
+The mirror of reference/backend.py, stage by stage: the same method names, each launching
+the kernels of its own module (table.cu, density.cu, force.cu, advect.cu, body.cu). The
+state stays on the device for the whole run, in cell-sorted order (see gpu/state.py);
+dt and the clock are () float64 device arrays, so a step never waits for the host, and
+the driver reads them back every `read_interval` steps. Float32 or float64 particle state;
+the clock, dt and the rigid bodies are float64 in both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..faults import NO_FAULT
+from ..particles import FLUID, Bodies, Particles
+from ..plan import StagePlan
+from ..reference.table import make_grid, n_cells
+from ..scene import Parameters
+from . import advect as advect_module
+from . import body as body_module
+from . import density as density_module
+from . import force as force_module
+from . import table as table_module
+from .modules import StageKernels, scene_config
+from .physics import as_device_bytes, pack_grid, pack_physics
+from .state import DeviceParticles, check_device_memory, particle_fields
+
+PRECISIONS = {"float32": np.float32, "float64": np.float64}
+NO_FAULT_KEY = np.iinfo(np.uint64).max
+FAULT_CODES = 8  # sph.cuh FAULT_CODES
+
+
+def device_name() -> str:
+    import cupy
+
+    props = cupy.cuda.runtime.getDeviceProperties(cupy.cuda.Device().id)
+    name = props["name"]
+    return name.decode() if isinstance(name, bytes) else str(name)
+
+
+class GpuBackend:
+    name = "gpu"
+    read_interval = 50  # steps between host reads of the clock and the fault record
+
+    def __init__(self, particles: Particles, bodies: Bodies, params: Parameters,
+                 plan: StagePlan, domain, precision: str | None = None) -> None:
+        import cupy
+
+        precision = "float32" if precision is None else precision
+        if precision not in PRECISIONS:
+            raise ValueError(
+                f"precision={precision!r} is not valid for the gpu backend: expected "
+                "'float32' (default) or 'float64'"
+            )
+        self.precision = precision
+        self.real = PRECISIONS[precision]
+        self.params = params
+        self.plan = plan
+        self.device = device_name()
+        lo, hi = domain
+        self.grid = make_grid(lo, hi, params.support, params.periodic)
+        cells = n_cells(self.grid)
+        if cells >= 2**31 - 1:
+            raise MemoryError(
+                f"the domain needs {cells} cells of {self.grid.cell_size.tolist()} m: more than "
+                "the 2^31 a cell hash holds; use a smaller domain"
+            )
+        self.fields = particle_fields(
+            particles.dim, self.real, plan.has_walls or plan.has_bodies, plan.has_bodies,
+            params.integrator == "predictor-corrector", bool(getattr(params, "shifting", False)))
+        self.memory_needed = check_device_memory(particles.n, cells, self.fields, self.real,
+                                                 self.device)
+        self.host_particles = particles.copy()
+        config = scene_config(params, plan, precision)
+        self.kernels = {stage: StageKernels(stage, config)
+                        for stage in ("table", "density", "force", "advect")}
+        if plan.has_bodies:
+            self.kernels["body"] = StageKernels("body", config)
+        self.phys_buffer = as_device_bytes(pack_physics(params, self.grid.box_length, self.real))
+        self.grid_buffer = as_device_bytes(pack_grid(self.grid))
+        self.particles = DeviceParticles(particles, self.fields, cells, self.real)
+        self.rigid = (body_module.DeviceBodies(particles, bodies, params.gravity)
+                      if plan.has_bodies else None)
+        self.host_bodies = bodies.copy()
+        self.fault = cupy.asarray(np.full(2, NO_FAULT_KEY, np.uint64))
+        self.lost_count = cupy.zeros(1, cupy.int32)
+        n_blocks = advect_module.MAX_REDUCE_BLOCKS
+        self.block_acc2 = cupy.zeros(n_blocks, cupy.float64)
+        self.block_visc = cupy.zeros(n_blocks, cupy.float64)
+        self.largest_move = float(self.grid.cell_size.min())
+        self._zero = cupy.zeros((), cupy.float64)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile now the CuPy element-wise kernels the driver's scalar arithmetic uses
+        (clock + dt, 0.5 * dt, a host float as a device scalar)."""
+        import cupy
+
+        one = cupy.full((), 1.0, cupy.float64)
+        _ = one + self._zero
+        _ = 0.5 * one
+        _ = cupy.argsort(cupy.zeros(2, cupy.int64))
+
+    # ------------------------------------------------------------------ helpers
+    def _scalar(self, value):
+        """A () float64 device array for a host float or a device scalar (no host wait)."""
+        import cupy
+
+        if isinstance(value, cupy.ndarray):
+            if value.dtype != cupy.float64:
+                value = value.astype(cupy.float64)
+            return value
+        value = float(value)
+        if value == 0.0:
+            return self._zero
+        return cupy.full((), value, cupy.float64)
+
+    # ------------------------------------------------------------------ stages
+    def build_table(self) -> None:
+        table_module.build_table(self.kernels["table"], self.particles, self.grid_buffer,
+                                 self.phys_buffer, self.lost_count, self.fault,
+                                 self.params.on_leave == "drop")
+
+    def compute_density_pressure(self, density_step=0.0) -> None:
+        density_module.compute_density_pressure(self.kernels["density"], self.particles,
+                                                self.grid_buffer, self.phys_buffer,
+                                                self._scalar(density_step))
+
+    def compute_force(self) -> None:
+        force_module.compute_force(self.kernels["force"], self.particles, self.grid_buffer,
+                                   self.phys_buffer)
+
+    def advect(self, phase: str, dt, t=0.0) -> None:
+        """One integrator phase of the fluid at simulated time t (for the settling damping)."""
+        advect_module.advect(self.kernels["advect"], self.particles,
+                             advect_module.PHASES[phase], self._scalar(dt), self._scalar(t),
+                             self.params.damping_time, self.largest_move, self.fault)
+
+    def move_body(self, phase: str, dt) -> None:
+        if self.rigid is None:
+            return
+        body_module.move_body(self.kernels["body"], self.particles, self.rigid,
+                              advect_module.PHASES[phase], self._scalar(dt))
+
+    # ------------------------------------------------------------------ the driver's view
+    def clock(self, t: float):
+        """The simulated-time handle the driver advances: a () float64 device array."""
+        import cupy
+
+        return cupy.full((), float(t), cupy.float64)
+
+    def time_step(self):
+        """dt [s] as a () float64 device array, computed on the device."""
+        return advect_module.time_step(self.kernels["advect"], self.particles, self.params,
+                                       self.rigid, self.block_acc2, self.block_visc, self.fault)
+
+    def check(self) -> tuple[int, int]:
+        """(code, original particle index) of the first fault, or (NO_FAULT, -1)."""
+        pending, first = (int(k) for k in self.fault.get())
+        key = first if first != NO_FAULT_KEY else pending
+        if key == NO_FAULT_KEY:
+            return NO_FAULT, -1
+        return key % FAULT_CODES, key // FAULT_CODES
+
+    @property
+    def lost(self) -> int:
+        """Fluid particles dropped on leaving the domain (on_leave='drop')."""
+        return int(self.lost_count.get()[0])
+
+    def state(self) -> tuple[Particles, Bodies]:
+        """Host copies of the particles (scene order, float64) and bodies."""
+        st = self.particles
+        out = self.host_particles.copy()
+        for name in ("x", "v", "rho", "p", "m", "kind", "body_id", "normal", "tangent1",
+                     "tangent2", "spacing", "curved"):
+            if st.has(name):
+                values = st.to_scene_order(name)
+                setattr(out, name, values.astype(getattr(out, name).dtype))
+        return out, self.bodies_state()
+
+    def bodies_state(self) -> Bodies:
+        if self.rigid is None:
+            return self.host_bodies.copy()
+        return self.rigid.state()
+
+    def front_position(self) -> float:
+        """Surge front: the largest x among fluid particles with at least 3 fluid neighbours
+        inside the support (reduced on the device); NaN if there is none."""
+        import cupy
+
+        st = self.particles
+        held = (st.kind == FLUID) & (st.n_fluid_neighbours >= 3)
+        front = cupy.where(held, st.x[:, 0], -cupy.inf).max()
+        value = float(front)
+        return value if value > -np.inf else float("nan")
+
+    def fluid_neighbour_counts(self) -> np.ndarray:
+        return self.particles.to_scene_order("n_fluid_neighbours").astype(np.int64)
+
+    def derivatives(self) -> dict[str, np.ndarray]:
+        """The last evaluation's rates in scene order, float64 (tests, comparisons)."""
+        st = self.particles
+        n, dim = st.n, st.dim
+        contact = (st.to_scene_order("contact_acc") if st.has("contact_acc")
+                   else np.zeros((n, dim)))
+        return {"drho": st.to_scene_order("drho"), "acc": st.to_scene_order("acc"),
+                "contact_acc": contact, "visc_max": st.to_scene_order("visc_max")}
+
+    def neighbour_pairs(self) -> np.ndarray:
+        """(P, 2) ordered pairs within the support, found through the table (scene indices)."""
+        return table_module.neighbour_pairs(self.kernels["table"], self.particles,
+                                            self.grid_buffer, self.phys_buffer)

@@ -1,0 +1,125 @@
+// density.cu: compute_density_pressure (reference/density.py), two kernels:
+//   compute_density_rate     the pair sums of each fluid particle (one thread each)
+//   update_density_pressure  rho from the sum or rho += density_step drho, then Tait
+// They are two launches because the continuity rate with delta-SPH reads the neighbours'
+// densities, which must all be those of before the update.
+// Defines: SUMMATION (density by summation, else continuity), USE_DELTA (delta-SPH),
+// USE_SHIFTING (Sun et al. 2017 particle shift), and those of sph.cuh.
+#include "sph.cuh"
+
+extern "C" __global__ void compute_density_rate(
+    const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
+    const REAL* __restrict__ v,             // input: (n, DIM) velocities [m/s]
+    const REAL* __restrict__ rho,           // input: (n,) densities [kg/m^3]
+    const REAL* __restrict__ m,             // input: (n,) masses [kg]
+    const signed char* __restrict__ kind,   // input: (n,)
+    const int* __restrict__ cell_of,        // input: (n,) cell hash, -1 outside
+    const int* __restrict__ cell_start,     // input: (n_cells,)
+    const int* __restrict__ cell_end,       // input: (n_cells,)
+    const Physics* __restrict__ phys,       // input
+    const Grid* __restrict__ grid,          // input
+    REAL* __restrict__ drho,                // output: (n,) continuity rate [kg/m^3/s] (continuity)
+    REAL* __restrict__ rho_new,             // output: (n,) summed density (summation)
+    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours in the support
+    REAL* __restrict__ shift,               // output: (n, DIM) particle shift [m] (USE_SHIFTING)
+    int n)                                  // input: particle count
+{
+    int a = blockIdx.x * blockDim.x + threadIdx.x;
+    if (a >= n || kind[a] != FLUID || cell_of[a] < 0) return;
+    const Physics P = *phys;
+    const Grid G = *grid;
+    // Summation: rho_a = sum_b m_b W_ab, self included (Monaghan 1992).
+    REAL rho_sum = m[a] * kernel_w(R(0.0), P.alpha_d);
+    REAL rate = R(0.0);
+    int count = 0;
+    REAL gradient_c[DIM];
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) gradient_c[k] = R(0.0);
+    REAL va[DIM];
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
+    const REAL rho_a = rho[a];
+    REAL rab[DIM];
+    int centre[3];
+    cell_coords(cell_of[a], G, centre);
+    for (int c = 0; c < NEIGHBOUR_CELLS; ++c) {
+        int cell = neighbour_cell(G, centre, c);
+        if (cell < 0) continue;
+        int start = cell_start[cell];
+        if (start < 0) continue;
+        int end = cell_end[cell];
+        for (int b = start; b < end; ++b) {
+            if (b == a || kind[b] != FLUID) continue;
+            REAL r2 = pair_vector(x, a, b, P, rab);
+            if (r2 >= P.support2) continue;
+            REAL r = sqrt(r2);
+            REAL q = r / P.h;
+            ++count;
+#if USE_SHIFTING
+            {
+                // sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4 (Sun et al. 2017)
+                REAL ratio = kernel_w(q, P.alpha_d) / P.w_dx;
+                REAL ratio2 = ratio * ratio;  // ratio**4 by squaring, as Numba computes it
+                REAL weight = (m[b] / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
+                              (kernel_dwdr(q, P.alpha_d, P.h) / r);
+#pragma unroll
+                for (int k = 0; k < DIM; ++k) gradient_c[k] += weight * rab[k];
+            }
+#endif
+#if SUMMATION
+            rho_sum += m[b] * kernel_w(q, P.alpha_d);
+#else
+            // grad_a W_ab = dW/dr r_ab / r
+            REAL f = kernel_dwdr(q, P.alpha_d, P.h) / r;
+            // continuity: drho_a/dt = sum_b m_b v_ab . grad_a W_ab
+            REAL vdotr = R(0.0);
+#pragma unroll
+            for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+            rate += m[b] * vdotr * f;
+#if USE_DELTA
+            // delta-SPH (Molteni & Colagrossi 2009):
+            // + delta h c0 sum_b V_b 2 (rho_a - rho_b) r_ab . grad W / r^2
+            rate += P.diffusion * (m[b] / rho[b]) * R(2.0) * (rho_a - rho[b]) * f;
+#endif
+#endif
+        }
+    }
+    n_fluid_neighbours[a] = count;
+#if USE_SHIFTING
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) shift[a * DIM + k] = -P.shift_coefficient * gradient_c[k];
+#endif
+#if SUMMATION
+    rho_new[a] = rho_sum;
+#else
+    drho[a] = rate;
+#endif
+}
+
+// p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994; FORMULAS.md 2)
+__device__ __forceinline__ REAL tait_pressure(REAL rho, const Physics& P) {
+    return P.B * (pow(rho / P.rho0, P.gamma) - R(1.0)) + P.p_background;
+}
+
+extern "C" __global__ void update_density_pressure(
+    REAL* __restrict__ rho,                 // input/output: (n,) densities [kg/m^3]
+    REAL* __restrict__ p,                   // output: (n,) pressures [Pa]
+    const REAL* __restrict__ drho,          // input: (n,) continuity rate
+    const REAL* __restrict__ rho_new,       // input: (n,) summed density (summation)
+    const signed char* __restrict__ kind,   // input: (n,)
+    const int* __restrict__ cell_of,        // input: (n,)
+    const Physics* __restrict__ phys,       // input
+    const double* __restrict__ density_step,  // input: () [s], dt/2 after the drift or 0
+    int n)                                  // input: particle count
+{
+    int a = blockIdx.x * blockDim.x + threadIdx.x;
+    if (a >= n || kind[a] != FLUID || cell_of[a] < 0) return;
+    const Physics P = *phys;
+#if SUMMATION
+    rho[a] = rho_new[a];
+#else
+    const double step = *density_step;
+    if (step != 0.0) rho[a] += (REAL)step * drho[a];
+#endif
+    p[a] = tait_pressure(rho[a], P);
+}

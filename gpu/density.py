@@ -1,0 +1,28 @@
+"""compute_density_pressure on the device (kernels in density.cu; reference/density.py).
+
+Continuity (drho_a/dt = sum_b m_b v_ab . grad_a W_ab, with delta-SPH of Molteni &
+Colagrossi 2009) or summation (rho_a = sum_b m_b W_ab, Monaghan 1992), then the Tait
+pressure p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .table import THREADS, blocks_for
+
+
+def compute_density_pressure(kernels, state, grid_buffer, phys_buffer, density_step) -> None:
+    """Density rate (or summed density) of every fluid particle, then rho and p.
+
+    density_step: a () float64 device array [s], dt/2 after the drift or 0.
+    """
+    n = state.n
+    blocks = (blocks_for(n),)
+    kernels.compute_density_rate(blocks, (THREADS,), (
+        state.x, state.v, state.rho, state.m, state.kind, state.cell_of, state.cell_start,
+        state.cell_end, phys_buffer, grid_buffer, state.drho, state.rho_new,
+        state.n_fluid_neighbours, state.optional("shift"), np.int32(n)))
+    kernels.update_density_pressure(blocks, (THREADS,), (
+        state.rho, state.p, state.drho, state.rho_new, state.kind, state.cell_of, phys_buffer,
+        density_step, np.int32(n)))

@@ -1,0 +1,173 @@
+// force.cu: compute_force (reference/force.py), one thread per particle.
+//
+// Fluid particle a, over fluid neighbours b (Monaghan 1992; FORMULAS.md 4 and 11):
+//   dv_a/dt = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab
+//             + sum_b m_b 4 nu (r_ab . grad_a W_ab) / ((rho_a + rho_b)(r_ab^2 + eta^2)) v_ab
+//             + sum_k m_k/(m_a + m_k) Gamma chi n_k   (walls and bodies, Monaghan 2005)
+//             + g
+//   Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2) if v_ab . r_ab < 0
+// Body particle k: the reaction of the fluid in `acc`, walls and other bodies in `contact_acc`.
+// Defines: USE_WALLS, USE_BODIES, USE_ARTIFICIAL_VISCOSITY, USE_LAMINAR_VISCOSITY,
+// USE_GRAVITY; a scene without walls or bodies carries no boundary code at all.
+#include "sph.cuh"
+
+extern "C" __global__ void compute_force(
+    const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
+    const REAL* __restrict__ v,             // input: (n, DIM) velocities [m/s]
+    const REAL* __restrict__ rho,           // input: (n,) densities [kg/m^3]
+    const REAL* __restrict__ p,             // input: (n,) pressures [Pa]
+    const REAL* __restrict__ m,             // input: (n,) masses [kg]
+    const signed char* __restrict__ kind,   // input: (n,)
+    const int* __restrict__ body_id,        // input: (n,) body of each body particle (USE_BODIES)
+    const REAL* __restrict__ normal,        // input: (n, DIM) boundary normals (USE_WALLS/BODIES)
+    const REAL* __restrict__ tangent1,      // input: (n, DIM)
+    const REAL* __restrict__ tangent2,      // input: (n, DIM) (3D)
+    const REAL* __restrict__ spacing,       // input: (n, 2)
+    const signed char* __restrict__ curved, // input: (n,)
+    const int* __restrict__ cell_of,        // input: (n,)
+    const int* __restrict__ cell_start,     // input: (n_cells,)
+    const int* __restrict__ cell_end,       // input: (n_cells,)
+    const Physics* __restrict__ phys,       // input
+    const Grid* __restrict__ grid,          // input
+    REAL* __restrict__ acc,                 // output: (n, DIM) [m/s^2]
+    REAL* __restrict__ contact_acc,         // output: (n, DIM) body contact [m/s^2] (USE_BODIES)
+    REAL* __restrict__ visc_max,            // output: (n,) max_b |mu_ab| [m/s]
+    int n)                                  // input: particle count
+{
+    int a = blockIdx.x * blockDim.x + threadIdx.x;
+    if (a >= n) return;
+    REAL acc_a[DIM];
+    REAL contact_a[DIM];
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) {
+        acc_a[k] = R(0.0);
+        contact_a[k] = R(0.0);
+    }
+    REAL visc_a = R(0.0);
+    const int kind_a = kind[a];
+    bool active = cell_of[a] >= 0 && kind_a != WALL;
+#if !USE_BODIES
+    active = active && kind_a == FLUID;
+#endif
+    if (active) {
+        const Physics P = *phys;
+        const Grid G = *grid;
+        const REAL h = P.h;
+        const bool is_fluid = kind_a == FLUID;
+        const REAL rho_a = rho[a];
+        const REAL m_a = m[a];
+        const REAL pa_rho2 = p[a] / (rho_a * rho_a);
+        REAL va[DIM];
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
+#if USE_BODIES
+        const int body_a = body_id[a];
+#endif
+        REAL rab[DIM];
+        int centre[3];
+        cell_coords(cell_of[a], G, centre);
+        for (int c = 0; c < NEIGHBOUR_CELLS; ++c) {
+            int cell = neighbour_cell(G, centre, c);
+            if (cell < 0) continue;
+            int start = cell_start[cell];
+            if (start < 0) continue;
+            int end = cell_end[cell];
+            for (int b = start; b < end; ++b) {
+                if (b == a) continue;
+                REAL r2 = pair_vector(x, a, b, P, rab);
+                if (r2 >= P.support2) continue;
+                const int kind_b = kind[b];
+                if (is_fluid && kind_b == FLUID) {
+                    REAL r = sqrt(r2);
+                    REAL f = kernel_dwdr(r / h, P.alpha_d, h) / r;
+                    REAL vdotr = R(0.0);
+#pragma unroll
+                    for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+                    REAL mu = h * vdotr / (r2 + P.eta2);
+                    if (fabs(mu) > visc_a) visc_a = fabs(mu);
+                    // pressure, with artificial viscosity on approach (Monaghan 1992)
+                    REAL coeff = pa_rho2 + p[b] / (rho[b] * rho[b]);
+#if USE_ARTIFICIAL_VISCOSITY
+                    if (vdotr < R(0.0)) coeff += -P.alpha * P.c0 * mu / (R(0.5) * (rho_a + rho[b]));
+#endif
+                    REAL scale = -m[b] * coeff * f;
+#pragma unroll
+                    for (int k = 0; k < DIM; ++k) acc_a[k] += scale * rab[k];
+#if USE_LAMINAR_VISCOSITY
+                    // Morris et al. (1997), Lo & Shao (2002): r_ab . grad W = f r^2
+                    REAL lam = m[b] * R(4.0) * P.nu * f * r2 / ((rho_a + rho[b]) * (r2 + P.eta2));
+#pragma unroll
+                    for (int k = 0; k < DIM; ++k) acc_a[k] += lam * (va[k] - v[b * DIM + k]);
+#endif
+                }
+#if USE_WALLS || USE_BODIES
+                else if (is_fluid) {
+                    bool boundary = false;
+#if USE_WALLS
+                    boundary = boundary || kind_b == WALL;
+#endif
+#if USE_BODIES
+                    boundary = boundary || kind_b == BODY;
+#endif
+                    if (boundary) {
+                        REAL strength = boundary_strength(rab, b, normal, tangent1, tangent2,
+                                                          spacing, curved, h, P.beta_wall);
+                        if (strength != R(0.0)) {
+                            REAL scale = m[b] / (m_a + m[b]) * strength;
+#pragma unroll
+                            for (int k = 0; k < DIM; ++k) acc_a[k] += scale * normal[b * DIM + k];
+                        }
+                    }
+                }
+#endif
+#if USE_BODIES
+                else if (kind_b == FLUID) {
+                    // body particle a: minus the force its surface exerts on fluid particle b
+                    REAL rba[DIM];
+                    pair_vector(x, b, a, P, rba);
+                    REAL strength = boundary_strength(rba, a, normal, tangent1, tangent2,
+                                                      spacing, curved, h, P.beta_wall);
+                    if (strength != R(0.0)) {
+                        REAL scale = m[b] / (m[b] + m_a) * strength;
+#pragma unroll
+                        for (int k = 0; k < DIM; ++k) acc_a[k] -= scale * normal[a * DIM + k];
+                    }
+                } else if (
+#if USE_WALLS
+                    kind_b == WALL ||
+#endif
+                    (kind_b == BODY && body_id[b] != body_a)) {
+                    // body-wall and body-body contact, the same law both ways
+                    REAL push = boundary_strength(rab, b, normal, tangent1, tangent2, spacing,
+                                                  curved, h, P.beta_wall);
+                    REAL scale = m[b] / (m_a + m[b]);
+#pragma unroll
+                    for (int k = 0; k < DIM; ++k) contact_a[k] += scale * push * normal[b * DIM + k];
+                    if (kind_b == BODY) {
+                        REAL rba[DIM];
+                        pair_vector(x, b, a, P, rba);
+                        REAL back = boundary_strength(rba, a, normal, tangent1, tangent2,
+                                                      spacing, curved, h, P.beta_wall);
+#pragma unroll
+                        for (int k = 0; k < DIM; ++k) contact_a[k] -= scale * back * normal[a * DIM + k];
+                    }
+                }
+#endif
+            }
+        }
+#if USE_GRAVITY
+        if (is_fluid) {
+#pragma unroll
+            for (int k = 0; k < DIM; ++k) acc_a[k] += P.gravity[k];
+        }
+#endif
+    }
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) {
+        acc[a * DIM + k] = acc_a[k];
+#if USE_BODIES
+        contact_acc[a * DIM + k] = contact_a[k];
+#endif
+    }
+    visc_max[a] = visc_a;
+}

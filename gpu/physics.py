@@ -1,0 +1,115 @@
+"""The constants the kernels read, packed once per run (the mirror of reference/physics.py).
+
+`pack_physics` fills the `Physics` struct of sph.cuh (all fields in the state's precision)
+and `pack_grid` its `Grid` (float64 and int32, as the reference hashes in float64). Both are
+computed on the host with the same Python expressions the reference uses, so the float64
+numbers are the same to the last bit. Field order here must match sph.cuh.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..scene import Parameters
+
+PHYSICS_SCALARS = (
+    "h", "alpha_d", "support2", "rho0", "c0", "gamma", "B", "p_background", "alpha", "nu",
+    "diffusion", "eta2", "beta_wall", "density_band", "shift_coefficient", "w_dx",
+)
+
+GRID_DTYPE = np.dtype([
+    ("lo", np.float64, 3), ("cell_size", np.float64, 3), ("box_length", np.float64, 3),
+    ("shape", np.int32, 3), ("n_cells", np.int32), ("dim", np.int32), ("pad_", np.int32, 3),
+])
+
+
+def physics_dtype(real) -> np.dtype:
+    """The numpy layout of `struct Physics` for REAL = `real` (float32 or float64)."""
+    fields = [(name, real) for name in PHYSICS_SCALARS]
+    fields += [("gravity", real, 3), ("box_length", real, 3)]
+    return np.dtype(fields)
+
+
+def kernel_norm(kernel: str, dim: int, h: float) -> float:
+    """alpha_d: 7/(4 pi h^2), 21/(16 pi h^3) (Wendland C2); 10/(7 pi h^2), 1/(pi h^3) (cubic)."""
+    if kernel == "wendland":
+        if dim == 2:
+            return 7.0 / (4.0 * math.pi * h * h)
+        return 21.0 / (16.0 * math.pi * h * h * h)
+    if dim == 2:
+        return 10.0 / (7.0 * math.pi * h * h)
+    return 1.0 / (math.pi * h * h * h)
+
+
+def kernel_w(kernel: str, q: float, alpha_d: float) -> float:
+    """W = alpha_d w(q) on the host (for W(dx)); the same expressions as sph.cuh."""
+    if q >= 2.0:
+        return 0.0
+    if kernel == "wendland":
+        s = 1.0 - 0.5 * q
+        return alpha_d * s * s * s * s * (2.0 * q + 1.0)
+    if q < 1.0:
+        return alpha_d * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    s = 2.0 - q
+    return alpha_d * 0.25 * s * s * s
+
+
+def pack_physics(params: Parameters, box_length: np.ndarray, real) -> np.ndarray:
+    """`struct Physics` as a (1,) structured array in precision `real`."""
+    h = params.h
+    alpha_d = kernel_norm(params.kernel, params.dim, h)
+    u_ref = getattr(params, "u_ref", 0.0)
+    values = {
+        "h": h,
+        "alpha_d": alpha_d,
+        "support2": params.support * params.support,
+        "rho0": params.rho0,
+        "c0": params.c0,
+        "gamma": params.gamma,
+        "B": params.B,
+        "p_background": params.p_background,
+        "alpha": params.alpha,
+        "nu": params.nu,
+        "diffusion": params.delta * params.h * params.c0,
+        "eta2": 0.01 * params.h**2,
+        "beta_wall": 0.02 * params.c0**2,
+        "density_band": params.density_band,
+        "shift_coefficient": params.cfl * (u_ref / params.c0) * (2.0 * params.h) ** 2,
+        "w_dx": kernel_w(params.kernel, params.dx / params.h, alpha_d),
+    }
+    out = np.zeros(1, physics_dtype(real))
+    for name, value in values.items():
+        out[name] = value
+    gravity = np.zeros(3)
+    gravity[: params.dim] = params.gravity
+    out["gravity"] = gravity
+    lengths = np.zeros(3)
+    lengths[: params.dim] = box_length
+    out["box_length"] = lengths
+    return out
+
+
+def pack_grid(grid) -> np.ndarray:
+    """`struct Grid` from a reference.table.Grid (lo, cell_size, shape, box_length)."""
+    dim = len(grid.lo)
+    out = np.zeros(1, GRID_DTYPE)
+    for name, value in (("lo", grid.lo), ("cell_size", grid.cell_size),
+                        ("box_length", grid.box_length)):
+        row = np.zeros(3)
+        row[:dim] = value
+        out[name] = row
+    shape = np.ones(3, np.int32)
+    shape[:dim] = grid.shape
+    out["shape"] = shape
+    out["n_cells"] = int(np.prod(grid.shape))
+    out["dim"] = dim
+    return out
+
+
+def as_device_bytes(packed: np.ndarray):
+    """The packed struct as a device byte buffer, passed to kernels as `const T*`."""
+    import cupy
+
+    return cupy.asarray(packed.view(np.uint8))

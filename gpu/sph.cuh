@@ -1,0 +1,223 @@
+// sph.cuh: what every stage kernel shares (the mirror of reference/kernels.py,
+// reference/periodic.py, reference/boundary.py and the cell walk of reference/table.py).
+//
+// Compiled per scene with -D defines (twinsph.gpu.modules.compile_options):
+//   REAL               float or double: the particle state's precision
+//   DIM                2 or 3
+//   PERIODIC_MASK      bit k set: axis k is periodic (minimum image, wrapped cells)
+//   KERNEL_WENDLAND    1: Wendland (1995) C2; 0: cubic spline (Monaghan & Lattanzio 1985)
+// Loaded through twinsph.gpu.modules, which pastes this file in place of the #include line
+// so that CuPy's compile cache sees the whole source.
+#pragma once
+
+#ifndef REAL
+#error "REAL (float or double) must be defined"
+#endif
+#ifndef DIM
+#error "DIM (2 or 3) must be defined"
+#endif
+#ifndef PERIODIC_MASK
+#define PERIODIC_MASK 0
+#endif
+
+#define R(x) ((REAL)(x))
+#define NEIGHBOUR_CELLS (DIM == 3 ? 27 : 9)
+
+// particle kinds and fault codes: twinsph/particles.py, twinsph/faults.py
+#define FLUID 0
+#define WALL 1
+#define BODY 2
+#define LOST 3
+#define NO_FAULT 0
+#define NOT_FINITE 1
+#define DENSITY_OUT_OF_BAND 2
+#define MOVED_TOO_FAR 3
+#define LEFT_DOMAIN 4
+// a fault record holds original_index * FAULT_CODES + code; all ones = no fault
+#define FAULT_CODES 8ULL
+#define NO_FAULT_KEY 0xffffffffffffffffULL
+#define FAULT_PENDING 0    // faults of the step in progress (atomicMin)
+#define FAULT_FIRST 1      // the first step's fault, committed by time_step
+
+// The constants every pair function reads, in the state's precision (gpu/physics.py packs
+// them; the field order there must match). All REAL, so the layout has no padding.
+struct Physics {
+    REAL h;                // smoothing length [m]
+    REAL alpha_d;          // kernel normalisation [1/m^d]
+    REAL support2;         // (2h)^2 [m^2]
+    REAL rho0;             // reference density [kg/m^3]
+    REAL c0;               // sound speed [m/s]
+    REAL gamma;            // Tait exponent
+    REAL B;                // Tait stiffness c0^2 rho0 / gamma [Pa]
+    REAL p_background;     // [Pa]
+    REAL alpha;            // artificial viscosity
+    REAL nu;               // laminar kinematic viscosity [m^2/s]
+    REAL diffusion;        // delta h c0, delta-SPH [m^2/s]
+    REAL eta2;             // 0.01 h^2 [m^2]
+    REAL beta_wall;        // 0.02 c0^2 [m^2/s^2]
+    REAL density_band;     // largest allowed |rho/rho0 - 1|
+    REAL shift_coefficient;  // CFL Ma (2h)^2, Sun et al. (2017) [m^2]
+    REAL w_dx;             // W(dx) [1/m^d]
+    REAL gravity[3];       // [m/s^2]
+    REAL box_length[3];    // domain extent per axis (periodic images) [m]
+};
+
+// The cell grid (reference/table.py Grid), in float64 whatever REAL is: the hash of a
+// particle is computed as the reference computes it. 9 doubles then 8 ints: 104 bytes, no padding.
+struct Grid {
+    double lo[3];          // lower corner [m]
+    double cell_size[3];   // cell edge per axis [m], >= 2h
+    double box_length[3];  // extent per axis [m]
+    int shape[3];          // cells per axis (1 on unused axes)
+    int n_cells;
+    int dim;
+    int pad_[3];
+};
+
+// ------------------------------------------------------------------ kernels (FORMULAS.md 1)
+// W = alpha_d w(q); Wendland w = (1 - q/2)^4 (2q + 1); cubic piecewise in q. Same order of
+// operations as reference/kernels.py, so float64 results agree to the last bit.
+__device__ __forceinline__ REAL kernel_w(REAL q, REAL alpha_d) {
+    if (q >= R(2.0)) return R(0.0);
+#if KERNEL_WENDLAND
+    REAL s = R(1.0) - R(0.5) * q;
+    return alpha_d * s * s * s * s * (R(2.0) * q + R(1.0));
+#else
+    if (q < R(1.0)) return alpha_d * (R(1.0) - R(1.5) * q * q + R(0.75) * q * q * q);
+    REAL s = R(2.0) - q;
+    return alpha_d * R(0.25) * s * s * s;
+#endif
+}
+
+// dW/dr = alpha_d w'(q) / h; Wendland w' = -5 q (1 - q/2)^3.
+__device__ __forceinline__ REAL kernel_dwdr(REAL q, REAL alpha_d, REAL h) {
+    if (q >= R(2.0)) return R(0.0);
+#if KERNEL_WENDLAND
+    REAL s = R(1.0) - R(0.5) * q;
+    return alpha_d * (R(-5.0) * q * s * s * s) / h;
+#else
+    if (q < R(1.0)) return alpha_d * (R(-3.0) * q + R(2.25) * q * q) / h;
+    REAL s = R(2.0) - q;
+    return alpha_d * (R(-0.75) * s * s) / h;
+#endif
+}
+
+// ------------------------------------------------------------------ free and periodic space
+// The one place where wrap-around lives (reference/periodic.py).
+__device__ __forceinline__ REAL minimum_image(REAL d, REAL length) {
+    return d - length * floor(d / length + R(0.5));
+}
+
+// r_ab = x[a] - x[b] with the minimum image on periodic axes; writes rab, returns r^2.
+__device__ __forceinline__ REAL pair_vector(const REAL* __restrict__ x, int a, int b,
+                                            const Physics& P, REAL rab[DIM]) {
+    REAL r2 = R(0.0);
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) {
+        REAL d = x[a * DIM + k] - x[b * DIM + k];
+        if (PERIODIC_MASK & (1 << k)) d = minimum_image(d, P.box_length[k]);
+        rab[k] = d;
+        r2 += d * d;
+    }
+    return r2;
+}
+
+// The cell coordinates of cell `hash` (hash = (c_x n_y + c_y) n_z + c_z).
+__device__ __forceinline__ void cell_coords(int hash, const Grid& G, int centre[3]) {
+    int rest = hash;
+    for (int k = DIM - 1; k >= 0; --k) {
+        centre[k] = rest % G.shape[k];
+        rest /= G.shape[k];
+    }
+}
+
+// The n-th of the 3^d cells around `centre` (reference/table.py neighbour_cells: offsets
+// -1, 0, +1 per axis, first axis slowest, wrapped on periodic axes), or -1 if it lies
+// outside the grid.
+__device__ __forceinline__ int neighbour_cell(const Grid& G, const int centre[3], int n) {
+    int offset[3];
+#if DIM == 3
+    offset[0] = n / 9 - 1;
+    offset[1] = (n / 3) % 3 - 1;
+    offset[2] = n % 3 - 1;
+#else
+    offset[0] = n / 3 - 1;
+    offset[1] = n % 3 - 1;
+#endif
+    int hash = 0;
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) {
+        int c = centre[k] + offset[k];
+        if (PERIODIC_MASK & (1 << k)) {
+            c = (c + G.shape[k]) % G.shape[k];
+        } else if (c < 0 || c >= G.shape[k]) {
+            return -1;
+        }
+        hash = hash * G.shape[k] + c;
+    }
+    return hash;
+}
+
+// ------------------------------------------------------------------ Monaghan (2005) boundary
+// Phi(q), zero outside 0 < q < 2 (reference/boundary.py monaghan_phi).
+__device__ __forceinline__ REAL monaghan_phi(REAL q) {
+    const REAL two_thirds = R(2.0 / 3.0);
+    if (q <= R(0.0) || q >= R(2.0)) return R(0.0);
+    if (q <= two_thirds) return two_thirds;
+    if (q <= R(1.0)) return R(2.0) * q * (R(1.0) - R(0.75) * q);
+    REAL s = R(2.0) - q;
+    return R(0.5) * s * s;
+}
+
+// Gamma(y) chi(x) for a particle at r_ak = r_a - r_k from boundary particle k [m/s^2]:
+// Gamma = beta / y Phi(y/h) with y = r_ak . n_k, chi the tangential hat of the lattice
+// spacing (product of the two hats on a flat 3D lattice). Zero for y <= 0 or y >= 2h.
+__device__ __forceinline__ REAL boundary_strength(
+    const REAL rak[DIM], int k, const REAL* __restrict__ normal,
+    const REAL* __restrict__ tangent1, const REAL* __restrict__ tangent2,
+    const REAL* __restrict__ spacing, const signed char* __restrict__ curved, REAL h,
+    REAL beta) {
+    REAL y = R(0.0);
+#pragma unroll
+    for (int d = 0; d < DIM; ++d) y += rak[d] * normal[k * DIM + d];
+    if (y <= R(0.0) || y >= R(2.0) * h) return R(0.0);
+    REAL gamma = beta / y * monaghan_phi(y / h);
+    REAL chi;
+#if DIM == 2
+    REAL x1 = R(0.0);
+#pragma unroll
+    for (int d = 0; d < DIM; ++d) x1 += rak[d] * tangent1[k * DIM + d];
+    chi = R(1.0) - fabs(x1) / spacing[k * 2 + 0];
+#else
+    if (curved[k]) {
+        REAL xt2 = R(0.0);
+#pragma unroll
+        for (int d = 0; d < DIM; ++d) {
+            REAL t = rak[d] - y * normal[k * DIM + d];
+            xt2 += t * t;
+        }
+        chi = R(1.0) - sqrt(xt2) / spacing[k * 2 + 0];
+    } else {
+        REAL x1 = R(0.0);
+        REAL x2 = R(0.0);
+#pragma unroll
+        for (int d = 0; d < DIM; ++d) {
+            x1 += rak[d] * tangent1[k * DIM + d];
+            x2 += rak[d] * tangent2[k * DIM + d];
+        }
+        REAL chi1 = R(1.0) - fabs(x1) / spacing[k * 2 + 0];
+        REAL chi2 = R(1.0) - fabs(x2) / spacing[k * 2 + 1];
+        if (chi1 <= R(0.0) || chi2 <= R(0.0)) return R(0.0);
+        chi = chi1 * chi2;
+    }
+#endif
+    if (chi <= R(0.0)) return R(0.0);
+    return gamma * chi;
+}
+
+// Record a fault of the particle with original index `original` (deterministic: the
+// smallest original index wins, whatever the thread order).
+__device__ __forceinline__ void record_fault(unsigned long long* fault, int original, int code) {
+    atomicMin(&fault[FAULT_PENDING],
+              (unsigned long long)original * FAULT_CODES + (unsigned long long)code);
+}

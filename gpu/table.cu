@@ -1,0 +1,204 @@
+// table.cu: build_table, the poster's GPU method (after the CUDA Samples `particles`:
+// calcHash, sort, reorderDataAndFindCellStart). One kernel per job:
+//   calc_hash        cell hash and sort key per particle (wrap, drop)
+//   (sort)           cupy.argsort of the keys, on the device (gpu/table.py)
+//   reorder_data     gather every per-particle array into the sorted order
+//   find_cell_range  first and one-past-last sorted position of each cell
+//   watch            the first fault, by original index
+//   count_pairs, list_pairs   the neighbour pairs, for tests
+// The state stays in sorted order between steps (DualSPHysics style); `original_id` maps a
+// sorted position back to the particle's index in the scene.
+#include "sph.cuh"
+
+// hash = (c_x n_y + c_y) n_z + c_z of the cell holding x, or -1 outside the grid
+// (reference/table.py cell_hash_of, in float64).
+__device__ __forceinline__ int cell_hash_of(const REAL* __restrict__ x, int i, const Grid& G) {
+    int hash = 0;
+    for (int k = 0; k < DIM; ++k) {
+        double s = ((double)x[i * DIM + k] - G.lo[k]) / G.cell_size[k];
+        if (!(s >= 0.0 && s < (double)G.shape[k])) return -1;  // also catches NaN
+        hash = hash * G.shape[k] + (int)s;
+    }
+    return hash;
+}
+
+extern "C" __global__ void calc_hash(
+    REAL* __restrict__ x,                    // input/output: (n, DIM) positions, wrapped on periodic axes
+    REAL* __restrict__ v,                    // input/output: (n, DIM) velocities (zeroed for dropped particles)
+    signed char* __restrict__ kind,          // input/output: (n,) FLUID/WALL/BODY/LOST (dropped -> LOST)
+    const int* __restrict__ original_id,     // input: (n,) index of each particle in the scene
+    int* __restrict__ cell_of,               // output: (n,) cell hash, -1 outside the grid or lost
+    long long* __restrict__ sort_key,        // output: (n,) hash * n + original_id (outside: n_cells * n + ...)
+    int* __restrict__ lost_count,            // input/output: particles dropped so far
+    const Grid* __restrict__ grid,           // input: the cell grid
+    int drop,                                // input: 1 = on_leave 'drop'
+    int n)                                   // input: particle count
+{
+    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= n) return;
+    const Grid G = *grid;
+#if PERIODIC_MASK
+    // x = lo + (x - lo) mod L, the floor-mod of Python (reference/periodic.py wrap_into_box)
+    for (int k = 0; k < DIM; ++k) {
+        if (PERIODIC_MASK & (1 << k)) {
+            double m = fmod((double)x[i * DIM + k] - G.lo[k], G.box_length[k]);
+            if (m != 0.0 && m < 0.0) m += G.box_length[k];
+            x[i * DIM + k] = (REAL)(G.lo[k] + m);
+        }
+    }
+#endif
+    int hash = -1;
+    if (kind[i] != LOST) {
+        hash = cell_hash_of(x, i, G);
+        if (hash < 0 && drop && kind[i] == FLUID) {
+            // on_leave='drop' (reference/watch.py drop_outside)
+            kind[i] = LOST;
+            for (int k = 0; k < DIM; ++k) v[i * DIM + k] = R(0.0);
+            atomicAdd(lost_count, 1);
+        }
+    }
+    cell_of[i] = hash;
+    long long bucket = hash < 0 ? (long long)G.n_cells : (long long)hash;
+    sort_key[i] = bucket * (long long)n + (long long)original_id[i];
+}
+
+extern "C" __global__ void reorder_data(
+    const long long* __restrict__ order,            // input: (n,) unsorted position of the particle that goes to sorted position i
+    const unsigned long long* __restrict__ sources, // input: (n_arrays,) device addresses of the arrays, unsorted
+    const unsigned long long* __restrict__ targets, // output: (n_arrays,) device addresses of their sorted copies
+    const int* __restrict__ row_words,              // input: (n_arrays,) words per particle of each array
+    const int* __restrict__ word_bytes,             // input: (n_arrays,) 1, 4 or 8
+    int n)                                          // input: particle count
+{
+    const int array = blockIdx.y;
+    const int words = row_words[array];
+    const int bytes = word_bytes[array];
+    for (int i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x) {
+        const long long from = order[i];
+        if (bytes == 8) {
+            const unsigned long long* s = (const unsigned long long*)sources[array];
+            unsigned long long* t = (unsigned long long*)targets[array];
+            for (int w = 0; w < words; ++w) t[(long long)i * words + w] = s[from * words + w];
+        } else if (bytes == 4) {
+            const unsigned int* s = (const unsigned int*)sources[array];
+            unsigned int* t = (unsigned int*)targets[array];
+            for (int w = 0; w < words; ++w) t[(long long)i * words + w] = s[from * words + w];
+        } else {
+            const unsigned char* s = (const unsigned char*)sources[array];
+            unsigned char* t = (unsigned char*)targets[array];
+            for (int w = 0; w < words; ++w) t[(long long)i * words + w] = s[from * words + w];
+        }
+    }
+}
+
+extern "C" __global__ void find_cell_range(
+    const int* __restrict__ cell_of,        // input: (n,) sorted cell hashes (-1 last)
+    const int* __restrict__ original_id,    // input: (n,) sorted original indices
+    int* __restrict__ cell_start,           // output: (n_cells,) first sorted position per cell (-1: empty, preset)
+    int* __restrict__ cell_end,             // output: (n_cells,) one past the last
+    int* __restrict__ sorted_index,         // output: (n,) sorted position of each original index
+    int n)                                  // input: particle count
+{
+    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= n) return;
+    sorted_index[original_id[i]] = i;
+    int hash = cell_of[i];
+    if (hash < 0) return;
+    if (i == 0 || cell_of[i - 1] != hash) cell_start[hash] = i;
+    if (i == n - 1 || cell_of[i + 1] != hash) cell_end[hash] = i + 1;
+}
+
+extern "C" __global__ void watch(
+    const REAL* __restrict__ x,             // input: (n, DIM)
+    const REAL* __restrict__ v,             // input: (n, DIM)
+    const REAL* __restrict__ rho,           // input: (n,)
+    const signed char* __restrict__ kind,   // input: (n,)
+    const int* __restrict__ cell_of,        // input: (n,)
+    const int* __restrict__ original_id,    // input: (n,)
+    const Physics* __restrict__ phys,       // input: rho0, density_band
+    unsigned long long* __restrict__ fault, // input/output: the fault record (atomicMin)
+    int n)                                  // input: particle count
+{
+    // reference/watch.py first_fault, per particle: NaN/Inf, density band, outside the grid
+    int i = blockIdx.x * blockDim.x + threadIdx.x;
+    if (i >= n || kind[i] == LOST) return;
+    int code = NO_FAULT;
+    for (int k = 0; k < DIM; ++k) {
+        if (!(isfinite(x[i * DIM + k]) && isfinite(v[i * DIM + k]))) code = NOT_FINITE;
+    }
+    if (code == NO_FAULT && kind[i] == FLUID) {
+        if (!isfinite(rho[i])) {
+            code = NOT_FINITE;
+        } else if (fabs(rho[i] / phys->rho0 - R(1.0)) > phys->density_band) {
+            code = DENSITY_OUT_OF_BAND;
+        }
+    }
+    if (code == NO_FAULT && cell_of[i] < 0) code = LEFT_DOMAIN;
+    if (code != NO_FAULT) record_fault(fault, original_id[i], code);
+}
+
+// Pairs a != b with r_ab < 2h through the table (reference/table.py table_pairs).
+__device__ __forceinline__ int walk_pairs(
+    const REAL* __restrict__ x, const int* __restrict__ cell_of,
+    const int* __restrict__ cell_start, const int* __restrict__ cell_end,
+    const int* __restrict__ original_id, const Physics& P, const Grid& G, int a,
+    long long* __restrict__ pairs, long long offset) {
+    int count = 0;
+    int centre[3];
+    cell_coords(cell_of[a], G, centre);
+    REAL rab[DIM];
+    for (int c = 0; c < NEIGHBOUR_CELLS; ++c) {
+        int cell = neighbour_cell(G, centre, c);
+        if (cell < 0) continue;
+        int start = cell_start[cell];
+        if (start < 0) continue;
+        int end = cell_end[cell];
+        for (int b = start; b < end; ++b) {
+            if (b == a) continue;
+            if (pair_vector(x, a, b, P, rab) < P.support2) {
+                if (pairs) {
+                    pairs[2 * (offset + count)] = original_id[a];
+                    pairs[2 * (offset + count) + 1] = original_id[b];
+                }
+                ++count;
+            }
+        }
+    }
+    return count;
+}
+
+extern "C" __global__ void count_pairs(
+    const REAL* __restrict__ x,             // input: (n, DIM)
+    const int* __restrict__ cell_of,        // input: (n,)
+    const int* __restrict__ cell_start,     // input: (n_cells,)
+    const int* __restrict__ cell_end,       // input: (n_cells,)
+    const int* __restrict__ original_id,    // input: (n,)
+    const Physics* __restrict__ phys,       // input
+    const Grid* __restrict__ grid,          // input
+    long long* __restrict__ counts,         // output: (n,) pairs of each particle
+    int n)                                  // input: particle count
+{
+    int a = blockIdx.x * blockDim.x + threadIdx.x;
+    if (a >= n) return;
+    counts[a] = 0;
+    if (cell_of[a] < 0) return;
+    counts[a] = walk_pairs(x, cell_of, cell_start, cell_end, original_id, *phys, *grid, a,
+                           nullptr, 0);
+}
+
+extern "C" __global__ void list_pairs(
+    const REAL* __restrict__ x,             // input: (n, DIM)
+    const int* __restrict__ cell_of,        // input: (n,)
+    const int* __restrict__ cell_start,     // input: (n_cells,)
+    const int* __restrict__ cell_end,       // input: (n_cells,)
+    const int* __restrict__ original_id,    // input: (n,)
+    const Physics* __restrict__ phys,       // input
+    const Grid* __restrict__ grid,          // input
+    const long long* __restrict__ first,    // input: (n,) exclusive prefix sum of the counts
+    long long* __restrict__ pairs,          // output: (P, 2) original indices (a, b)
+    int n)                                  // input: particle count
+{
+    int a = blockIdx.x * blockDim.x + threadIdx.x;
+    if (a >= n || cell_of[a] < 0) return;
+    walk_pairs(x, cell_of, cell_start, cell_end, original_id, *phys, *grid, a, pairs, first[a]);
+}

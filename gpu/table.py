@@ -1,0 +1,58 @@
+"""build_table on the device: hash, sort, reorder, cell ranges, watch (kernels in table.cu).
+
+The poster's GPU method (Green 2008, CUDA Samples `particles`): each particle's cell hash
+hash = (c_x n_y + c_y) n_z + c_z (the grid of reference.table.make_grid), a device sort of
+the key hash * N + original index (so that within a cell particles stand in ascending
+original index, the order of the reference's linked lists, and every pair sum adds its
+terms in the reference's order), a gather of the state into that order, and each cell's
+[start, end) in the sorted arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+THREADS = 256
+
+
+def blocks_for(n: int, threads: int = THREADS) -> int:
+    return max(1, (n + threads - 1) // threads)
+
+
+def build_table(kernels, state, grid_buffer, phys_buffer, lost_count, fault, drop: bool) -> None:
+    """Hash, sort and reorder the particles, then find each cell's range and watch for
+    faults. No host synchronisation: the sort is CuPy's (Thrust, par_nosync)."""
+    import cupy
+
+    n = state.n
+    blocks = (blocks_for(n),)
+    kernels.calc_hash(blocks, (THREADS,), (
+        state.x, state.v, state.kind, state.original_id, state.cell_of, state.sort_key,
+        lost_count, grid_buffer, np.int32(drop), np.int32(n)))
+    order = cupy.argsort(state.sort_key)
+    state.reorder(kernels.reorder_data, order)
+    state.cell_start.data.memset_async(0xFF, state.cell_start.nbytes)  # -1: empty cell
+    kernels.find_cell_range(blocks, (THREADS,), (
+        state.cell_of, state.original_id, state.cell_start, state.cell_end, state.sorted_index,
+        np.int32(n)))
+    kernels.watch(blocks, (THREADS,), (
+        state.x, state.v, state.rho, state.kind, state.cell_of, state.original_id, phys_buffer,
+        fault, np.int32(n)))
+
+
+def neighbour_pairs(kernels, state, grid_buffer, phys_buffer) -> np.ndarray:
+    """(P, 2) ordered pairs (a, b), a != b, r_ab < 2h, in original indices (tests)."""
+    import cupy
+
+    n = state.n
+    counts = cupy.zeros(n, cupy.int64)
+    kernels.count_pairs((blocks_for(n),), (THREADS,), (
+        state.x, state.cell_of, state.cell_start, state.cell_end, state.original_id,
+        phys_buffer, grid_buffer, counts, np.int32(n)))
+    first = cupy.cumsum(counts) - counts
+    total = int(counts.sum())
+    pairs = cupy.zeros((max(total, 1), 2), cupy.int64)
+    kernels.list_pairs((blocks_for(n),), (THREADS,), (
+        state.x, state.cell_of, state.cell_start, state.cell_end, state.original_id,
+        phys_buffer, grid_buffer, first, pairs, np.int32(n)))
+    return pairs[:total].get()

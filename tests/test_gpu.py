@@ -1,0 +1,326 @@
+"""The GPU backend mirrors the reference stage by stage, runs the same steps, and is
+deterministic. Every test needs CuPy and a CUDA device (marked `gpu`; skipped elsewhere).
+
+Scenes come from `twinsph.cases` at coarse spacings (a few thousand particles at most), so
+that the serial reference stays quick.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+pytest.importorskip("cupy")
+
+from twinsph import Simulation, cases  # noqa: E402
+from twinsph.backends import gpu_available  # noqa: E402
+from twinsph.faults import NOT_FINITE  # noqa: E402
+from twinsph.particles import FLUID, LOST  # noqa: E402
+
+_OK, _DETAIL = gpu_available()
+pytestmark = [
+    pytest.mark.gpu,
+    pytest.mark.skipif(not _OK, reason=f"needs a CUDA device: {_DETAIL}"),
+]
+
+#: Float64 stage results agree with the reference to this, relative in the max norm
+#: (max|gpu - ref| / max|ref|): the kernels repeat the reference's operations in its
+#: order, with --fmad=false; only pow (Tait), exp, sin and cos may differ by an ulp.
+STAGE_RTOL = 1e-12
+#: Per-body force and torque: the device sums in a fixed tree instead of index order.
+BODY_RTOL = 1e-10
+#: Positions after 200 whole steps, relative to the domain size.
+RUN_RTOL = 1e-8
+
+
+def relative_max_error(gpu, ref) -> float:
+    gpu, ref = np.asarray(gpu, float), np.asarray(ref, float)
+    scale = np.abs(ref).max()
+    return float(np.abs(gpu - ref).max() / (scale if scale > 0 else 1.0))
+
+
+def gpu_backend_from(sim: Simulation, precision: str = "float64"):
+    """A GpuBackend started from the reference simulation's current state."""
+    from twinsph.gpu.backend import GpuBackend
+
+    particles, bodies = sim.backend.state()
+    return GpuBackend(particles, bodies, sim.params, sim.plan, sim.domain, precision)
+
+
+def run_reference_until(sim: Simulation, reached, chunk: int = 25, max_steps: int = 4000):
+    while not reached(sim):
+        if sim.steps >= max_steps:
+            raise AssertionError(f"the condition was not reached in {max_steps} steps")
+        sim.run(1e9, max_steps=chunk, progress=False)
+
+
+def compare_stages(sim: Simulation) -> dict[str, float]:
+    """Build, density, force and body sums on both backends from the same state; returns
+    the relative errors."""
+    ref = sim.backend
+    gpu = gpu_backend_from(sim)
+    errors = {}
+    ref.build_table()
+    gpu.build_table()
+    ref_pairs = {tuple(p) for p in ref.neighbour_pairs().tolist()}
+    gpu_pairs = {tuple(p) for p in gpu.neighbour_pairs().tolist()}
+    assert gpu_pairs == ref_pairs, (
+        f"{len(gpu_pairs ^ ref_pairs)} pairs differ of {len(ref_pairs)}")
+    ref.compute_density_pressure(0.0)
+    gpu.compute_density_pressure(0.0)
+    ref.compute_force()
+    gpu.compute_force()
+    ref_state, _ = ref.state()
+    gpu_state, _ = gpu.state()
+    ref_rates, gpu_rates = ref.derivatives(), gpu.derivatives()
+    errors["rho"] = relative_max_error(gpu_state.rho, ref_state.rho)
+    errors["p"] = relative_max_error(gpu_state.p, ref_state.p)
+    errors["drho"] = relative_max_error(gpu_rates["drho"], ref_rates["drho"])
+    errors["acc"] = relative_max_error(gpu_rates["acc"], ref_rates["acc"])
+    errors["contact_acc"] = relative_max_error(gpu_rates["contact_acc"], ref_rates["contact_acc"])
+    errors["visc_max"] = relative_max_error(gpu_rates["visc_max"], ref_rates["visc_max"])
+    assert np.array_equal(gpu.fluid_neighbour_counts(), ref.fluid_neighbour_counts())
+    if sim.plan.has_bodies:
+        ref.move_body("forces_only", 0.0)
+        gpu.move_body("forces_only", 0.0)
+        ref_bodies, gpu_bodies = ref.bodies_state(), gpu.bodies_state()
+        errors["force"] = relative_max_error(gpu_bodies.force, ref_bodies.force)
+        errors["torque"] = relative_max_error(gpu_bodies.torque, ref_bodies.torque)
+    print("stage errors:", {k: f"{v:.2e}" for k, v in errors.items()})
+    for name in ("rho", "p", "drho", "acc", "contact_acc", "visc_max"):
+        assert errors[name] <= STAGE_RTOL, (name, errors[name])
+    for name in ("force", "torque"):
+        if name in errors:
+            assert errors[name] <= BODY_RTOL, (name, errors[name])
+    return errors
+
+
+# ----------------------------------------------------------------- stage by stage, float64
+def test_stages_match_reference_where_dam_break_wave_pushes_box_2d():
+    """2D: once the dam-break wave reaches the box resting on the floor downstream
+    (hydrodynamic force above 1% of its weight, a torque well above rounding), every stage
+    agrees with the reference from the same state."""
+    scene = cases.get("dam-break-body", 2)
+    sim = Simulation(scene, backend="reference")
+    bodies = sim.backend.bodies
+    weight = bodies.mass[0] * np.linalg.norm(sim.params.gravity)
+    half_height = 0.5 * scene.bodies[0].size[1]
+
+    def wave_pushes_box(s):
+        force = np.linalg.norm(s.backend.bodies.force[0])
+        torque = abs(s.backend.bodies.torque[0, 2])
+        return force > 0.01 * weight and torque > 1e-4 * force * half_height
+
+    assert not wave_pushes_box(sim)  # the box starts clear of the water
+    run_reference_until(sim, wave_pushes_box)
+    compare_stages(sim)
+    assert wave_pushes_box(sim)
+
+
+def test_stages_match_reference_when_sphere_is_half_in_water_3d():
+    """3D: a sphere entering still water, half in (centre at the still-water level). At this
+    coarse spacing a half-buoyant ball is stopped short by the impact, so it is made dense
+    enough (2000 kg/m^3) to go on sinking."""
+    depth = 0.15
+    scene = cases.get("water-entry", 3, dx=0.022, tank_width=0.4, depth_z=0.3,
+                      water_depth=depth, body_density=2000.0)
+    sim = Simulation(scene, backend="reference")
+    weight = sim.backend.bodies.mass[0] * np.linalg.norm(sim.params.gravity)
+    run_reference_until(sim, lambda s: s.backend.bodies.center[0, 1] <= depth, chunk=5)
+    compare_stages(sim)
+    assert np.linalg.norm(sim.backend.bodies.force[0]) > 0.01 * weight
+
+
+def test_periodic_stages_match_reference_taylor_green_2d():
+    """Minimum image and wrapped cells: the periodic vortex after a few steps."""
+    sim = Simulation(cases.get("taylor-green", 2, dx=0.04), backend="reference")
+    sim.run(1e9, max_steps=10, progress=False)
+    compare_stages(sim)
+
+
+# ----------------------------------------------------------------- whole runs, float64
+WHOLE_RUNS = [
+    ("dam-break", 2, {"dx": 0.0146}),
+    ("dam-break-body", 2, {"dx": 0.0073, "body_position_x": 0.2}),
+    ("water-entry", 2, {"dx": 0.011}),
+    ("hydrostatic", 2, {"dx": 0.025}),
+    ("taylor-green", 2, {"dx": 0.04}),
+    ("dam-break", 3, {"dx": 0.0292}),
+    ("dam-break-body", 3, {"dx": 0.0292, "body_size": (0.12, 0.12)}),
+    ("water-entry", 3, {"dx": 0.022, "tank_width": 0.4, "depth_z": 0.3, "water_depth": 0.15}),
+    ("hydrostatic", 3, {"dx": 0.1}),
+    ("taylor-green", 3, {"dx": 2 * np.pi / 12}),
+]
+
+
+@pytest.mark.parametrize("name,dim,params", WHOLE_RUNS,
+                         ids=[f"{n}-{d}d" for n, d, _ in WHOLE_RUNS])
+def test_whole_run_positions_match_reference_float64(name, dim, params):
+    """200 steps on both backends: the same number of steps and positions within 1e-8 of
+    the domain size (the driver reads the GPU clock only every read_interval steps)."""
+    scene = cases.get(name, dim, **params)
+    ref = Simulation(scene, backend="reference")
+    gpu = Simulation(scene, backend="gpu", precision="float64")
+    for sim in (ref, gpu):
+        sim.run(1e9, max_steps=200, progress=False)
+    assert gpu.steps == ref.steps == 200
+    lo, hi = ref.domain
+    size = float(np.max(np.asarray(hi) - np.asarray(lo)))
+    x_ref, x_gpu = ref.backend.state()[0].x, gpu.backend.state()[0].x
+    error = float(np.abs(x_gpu - x_ref).max()) / size
+    print(f"{name} {dim}D: N={ref.particle_counts['total']} max|dx|/L = {error:.2e}, "
+          f"t = {gpu.t:.6g} s (reference {ref.t:.6g} s)")
+    assert error <= RUN_RTOL
+    assert gpu.t == pytest.approx(ref.t, rel=1e-10)
+
+
+def test_dropped_particles_match_reference_float64():
+    """on_leave='drop': a fluid particle flung out of the domain is marked LOST and counted,
+    on both backends alike."""
+    scene = cases.get("hydrostatic", 2, dx=0.025, on_leave="drop")
+    top = scene.fluid_boxes[0].hi[1]
+    scene.add_fluid_particles([[0.5, top + 0.1]], [[0.0, 60.0]])
+    ref = Simulation(scene, backend="reference")
+    gpu = Simulation(scene, backend="gpu", precision="float64")
+    for sim in (ref, gpu):
+        sim.run(1e9, max_steps=150, progress=False)
+    assert ref.backend.lost == 1
+    assert gpu.backend.lost == ref.backend.lost
+    kind_ref, kind_gpu = ref.backend.state()[0].kind, gpu.backend.state()[0].kind
+    assert np.array_equal(kind_gpu, kind_ref)
+    assert np.count_nonzero(kind_gpu == LOST) == 1
+
+
+# ----------------------------------------------------------------- float32
+def _run_pair(name, dim, params, t_end):
+    out = {}
+    for precision in ("float64", "float32"):
+        sim = Simulation(cases.get(name, dim, **params), backend="gpu", precision=precision)
+        sim.run(t_end, progress=False)
+        out[precision] = sim
+    return out["float64"], out["float32"]
+
+
+def test_float32_front_position_matches_float64():
+    """Dam-break surge front at t = 0.1 s (~1150 steps) within dx/20 of float64.
+
+    Float32 rounds positions to ~6e-8 of the tank (~4e-8 m, 5e-6 dx) and densities to
+    6e-8 rho0. SPH particle motion amplifies such perturbations (chaotically, near the
+    free surface), but the front, the largest x of the held fluid, moves with the bulk of
+    the surge: a shift of a twentieth of a spacing would already be a real error (the front
+    runs about 2 dx per 0.01 s there). Measured on an H100: 1.5e-5 dx.
+    """
+    dx = 0.0073
+    f64, f32 = _run_pair("dam-break", 2, {"dx": dx}, 0.1)
+    front64, front32 = f64.backend.front_position(), f32.backend.front_position()
+    print(f"front float64 {front64:.6f} m, float32 {front32:.6f} m, diff/dx = "
+          f"{abs(front32 - front64) / dx:.3g}")
+    assert abs(front32 - front64) < 0.05 * dx
+
+
+def test_float32_hydrostatic_pressure_matches_float64():
+    """Still water after 0.3 s: the mean pressure of the bottom layer within 1e-4
+    rho0 g H of float64, and no particle's pressure off by more than 5e-3 rho0 g H.
+
+    The Tait law amplifies density rounding by gamma rho0 c0^2 / (gamma rho0 g H) =
+    c0^2 / (g H) = 200 in relative pressure: float32's 6e-8 in rho gives ~1e-5 rho0 g H per
+    evaluation, and the continuity integration accumulates it as a random walk over
+    ~1700 steps (~5e-4 at worst); the mean over a layer averages the acoustic noise.
+    Measured on an H100: 4.4e-7 (mean), 1.3e-4 (max).
+    """
+    f64, f32 = _run_pair("hydrostatic", 2, {"dx": 0.025}, 0.3)
+    params = f64.params
+    depth = 0.5
+    scale = params.rho0 * np.linalg.norm(params.gravity) * depth
+    s64, s32 = f64.backend.state()[0], f32.backend.state()[0]
+    fluid = s64.kind == FLUID
+    bottom = fluid & (s64.x[:, 1] < 2 * params.dx)
+    mean_diff = abs(s32.p[bottom].mean() - s64.p[bottom].mean()) / scale
+    max_diff = np.abs(s32.p[fluid] - s64.p[fluid]).max() / scale
+    print(f"bottom pressure float64 {s64.p[bottom].mean():.2f} Pa, float32 "
+          f"{s32.p[bottom].mean():.2f} Pa; mean diff {mean_diff:.2e}, max diff {max_diff:.2e}"
+          " (of rho0 g H)")
+    assert mean_diff < 1e-4
+    assert max_diff < 5e-3
+
+
+def test_float32_body_trajectory_matches_float64():
+    """Water-entry ball centre at t = 0.05 s (fully in) within dx/100 of float64.
+
+    The ball integrates the sum of its 32 particles' reactions (float64 sums of
+    float32 terms) in float64; the trajectory is an average over the whole wetted surface,
+    so it is far less sensitive than any one particle. Measured on an H100: 1.8e-5 dx.
+    """
+    dx = 0.011
+    f64, f32 = _run_pair("water-entry", 2, {"dx": dx}, 0.05)
+    c64 = f64.backend.bodies_state().center[0]
+    c32 = f32.backend.bodies_state().center[0]
+    print(f"ball centre float64 {c64}, float32 {c32}, diff/dx = "
+          f"{np.linalg.norm(c32 - c64) / dx:.3g}")
+    assert np.linalg.norm(c32 - c64) < 0.01 * dx
+
+
+# ----------------------------------------------------------------- determinism, memory, sync
+def test_same_scene_twice_gives_bit_identical_results():
+    """No floating-point atomics, a sort on unique keys, fixed-shape reductions: the same
+    scene on the same device gives the same bits."""
+    results = []
+    for _ in range(2):
+        sim = Simulation(cases.get("dam-break-body", 2, dx=0.0073, body_position_x=0.2),
+                         backend="gpu", precision="float32")
+        sim.run(1e9, max_steps=300, progress=False)
+        particles, bodies = sim.backend.state()
+        results.append((particles, bodies, sim.t))
+    (p1, b1, t1), (p2, b2, t2) = results
+    assert t1 == t2
+    for name in ("x", "v", "rho", "p"):
+        assert np.array_equal(getattr(p1, name), getattr(p2, name)), name
+    for name in ("center", "velocity", "angle", "force", "torque"):
+        assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
+
+
+def test_scene_too_large_for_device_raises_memory_error(monkeypatch):
+    """Before allocating, the backend compares its estimate with the free device memory."""
+    import cupy
+
+    free = 1 << 20
+    monkeypatch.setattr(cupy.cuda.runtime, "memGetInfo", lambda: (free, 80 << 30))
+    with pytest.raises(MemoryError) as caught:
+        Simulation(cases.get("dam-break", 2), backend="gpu")
+    message = str(caught.value)
+    match = re.search(r"\((\d+) bytes needed.*\((\d+) bytes free\)", message)
+    assert match, message
+    needed, reported_free = int(match.group(1)), int(match.group(2))
+    assert reported_free == free
+    assert needed > free
+
+
+def test_time_steps_do_not_synchronise_with_the_host():
+    """Steps enqueue work only: no stage copies to the host (CuPy raises if one does)."""
+    import cupyx
+
+    if not hasattr(cupyx, "allow_synchronize"):
+        pytest.skip("this CuPy has no cupyx.allow_synchronize")
+    sim = Simulation(cases.get("water-entry", 2, dx=0.011), backend="gpu")
+    sim.step()
+    with cupyx.allow_synchronize(False):
+        for _ in range(10):
+            sim.step()
+    sim._read_clock()
+    assert sim.steps == 11 and sim.t > 0
+
+
+def test_fault_reports_original_particle_index():
+    """A NaN planted in one particle is reported with that particle's scene index."""
+    scene = cases.get("hydrostatic", 2, dx=0.025)
+    sim = Simulation(scene, backend="gpu", precision="float64")
+    particles, bodies = sim.backend.state()
+    target = int(np.flatnonzero(particles.kind == FLUID)[-7])
+    particles.v[target, 0] = np.nan
+    from twinsph.gpu.backend import GpuBackend
+
+    gpu = GpuBackend(particles, bodies, sim.params, sim.plan, sim.domain, "float64")
+    gpu.build_table()
+    assert gpu.check() == (NOT_FINITE, target)
