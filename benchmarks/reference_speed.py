@@ -19,8 +19,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 import twinsph
 from twinsph import cases
 from twinsph.output import git_commit, versions
@@ -72,7 +70,7 @@ def main(argv=None) -> int:
         "benchmark": "reference_speed",
         "machine": platform.processor() or platform.machine(),
         "node": platform.node(),
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "command": "python -m benchmarks.reference_speed " + " ".join(sys.argv[1:]),
         "git_commit": git_commit(),
         "versions": versions(),

@@ -46,7 +46,8 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
     x, v (N, d), rho (N,) are updated in place; acc (N, d), drho (N,) are the last
     evaluation; `damping` multiplies the velocity after each kick or correction (1: none;
     the settling phase, `damping_time`); with `shifting`, the drift (or the correction)
-    also moves each fluid particle by its shift (N, d) from the last density pass; x_start, v_start, rho_start hold the step's start
+    also moves each fluid particle by its shift (N, d) from the last density pass;
+    x_start, v_start, rho_start hold the step's start
     state (predictor-corrector).
     """
     dim = x.shape[1]

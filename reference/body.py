@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from ..particles import BODY
-from .advect import CORRECT, DRIFT, FORCES_ONLY, KICK, PREDICT
+from .advect import DRIFT, FORCES_ONLY, KICK, PREDICT
 
 
 @njit(cache=True)

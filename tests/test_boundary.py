@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from twinsph.reference.boundary import boundary_strength, monaghan_phi
 
 from twinsph.geometry import box_faces, build_particles
 from twinsph.particles import WALL
+from twinsph.reference.boundary import boundary_strength, monaghan_phi
 from twinsph.scene import Scene
 
 C0 = 20.0

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from twinsph.reference.kernels import CUBIC, WENDLAND, kernel_dwdr, kernel_norm, kernel_w
 
 KERNELS = [pytest.param(WENDLAND, id="wendland"), pytest.param(CUBIC, id="cubic")]

@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from twinsph.reference.body import rotation_matrix
 
 import twinsph
 from twinsph.particles import BODY
+from twinsph.reference.body import rotation_matrix
 from twinsph.scene import Scene
 
 STEPS = 1000

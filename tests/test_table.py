@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+from twinsph.particles import FLUID, LOST
 from twinsph.reference.table import (
     MAX_NEIGHBOUR_CELLS,
     brute_force_pairs,
@@ -18,8 +20,6 @@ from twinsph.reference.table import (
     neighbour_cells,
     table_pairs,
 )
-
-from twinsph.particles import FLUID, LOST
 
 
 def _table(x, lo, hi, support, periodic_axes=(), kind=None):

@@ -76,7 +76,8 @@ def _face(origin, edges: list[np.ndarray], normal, dx: float) -> Surface:
 
 
 def _join(surfaces: list[Surface]) -> Surface:
-    return Surface(*[np.concatenate([getattr(s, f) for s in surfaces]) for f in Surface.__annotations__])
+    fields = Surface.__annotations__
+    return Surface(*[np.concatenate([getattr(s, f) for s in surfaces]) for f in fields])
 
 
 def _unit(axis: int, dim: int, sign: float = 1.0) -> np.ndarray:

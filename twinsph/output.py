@@ -135,6 +135,11 @@ class RunWriter:
             "ns_per_particle_step": (1e9 * wall_time / max(1, sim.steps)
                                      / max(1, sim.particle_counts["total"])),
             "stage_times_s": sim.stage_times,
+            "stage_times_clock": (
+                "host wall clock around each stage call; the GPU backend runs its stages "
+                "asynchronously, so there these are the host's times to issue them "
+                "(device times: benchmarks/gpu_check.sh)"
+            ),
             "stage_plan": sim.plan.as_dict(),
             "domain": [list(map(float, b)) for b in sim.domain],
             "output_interval": self.output_interval,

@@ -46,7 +46,8 @@ PARAMETER_DOCS: dict[str, str] = {
     "on_leave": "what happens to a particle leaving the domain: 'stop' (default) or 'drop'",
     "density_band": "largest allowed |rho/rho0 - 1| before the run stops; default 0.5",
     "shifting": "particle shifting of Sun et al. (2017) for flows without a free surface: "
-    "dr = -CFL Ma (2h)^2 sum_b V_b [1 + 0.2 (W_ab/W(dx))^4] grad W_ab, Ma = u_ref/c0; default False",
+    "dr = -CFL Ma (2h)^2 sum_b V_b [1 + 0.2 (W_ab/W(dx))^4] grad W_ab, Ma = u_ref/c0; "
+    "default False",
     "damping_time": "settling phase [s]: for t < damping_time velocities are damped at a rate "
     "10/damping_time (1 - t/damping_time) that falls to zero; default 0 (off)",
 }
@@ -302,7 +303,7 @@ class Scene:
 
     # ----------------------------------------------------------------- defaults
     def fluid_height(self) -> float:
-        """Height H of the fluid along gravity: top of the highest box minus bottom of the lowest."""
+        """Height H of the fluid along y: top of the highest box minus bottom of the lowest [m]."""
         tops, bottoms = [], []
         for box in self.fluid_boxes:
             tops.append(box.hi[1])
@@ -337,7 +338,8 @@ class Scene:
             alpha = 0.0 if nu > 0 else 0.02
         h_over_dx = p.get("h_over_dx") or DEFAULT_H_OVER_DX[kernel]
         if p.get("shifting") and u_ref <= 0:
-            raise _fail("shifting", True, "particle shifting needs u_ref > 0 (it sets Ma = u_ref/c0)")
+            raise _fail("shifting", True,
+                        "particle shifting needs u_ref > 0 (it sets Ma = u_ref/c0)")
         periodic = p.get("periodic", ())
         domain = p.get("domain")
         if periodic and domain is None:
