@@ -38,10 +38,11 @@ PHASES = {
 
 
 @njit(cache=True)
-def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting, shift,
+def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting, shift, max_move,
            x_start, v_start, rho_start):
-    """Move fluid particles through one phase of the integrator; returns the largest
-    displacement of a fluid particle in this phase [m] and that particle (-1 if none).
+    """Move fluid particles through one phase of the integrator; returns the lowest index of
+    a fluid particle that moved more than `max_move` [m] (one cell) in this phase, or -1.
+    (The lowest index, not the largest move: the GPU's atomicMin gives the same one.)
 
     x, v (N, d), rho (N,) are updated in place; acc (N, d), drho (N,) are the last
     evaluation; `damping` multiplies the velocity after each kick or correction (1: none;
@@ -52,10 +53,10 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
     """
     dim = x.shape[1]
     half = 0.5 * dt
-    largest_move2 = 0.0
-    mover = -1
+    max_move2 = max_move * max_move
+    first_far = -1
     if phase == FORCES_ONLY:
-        return 0.0, mover
+        return first_far
     for a in range(x.shape[0]):
         if kind[a] != FLUID:
             continue
@@ -94,10 +95,9 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
                 move2 += step * step
             if continuity:
                 rho[a] = 2.0 * (rho_start[a] + half * drho[a]) - rho_start[a]
-        if move2 > largest_move2:
-            largest_move2 = move2
-            mover = a
-    return math.sqrt(largest_move2), mover
+        if move2 > max_move2 and first_far < 0:
+            first_far = a
+    return first_far
 
 
 @njit(cache=True)

@@ -94,12 +94,12 @@ class ReferenceBackend:
         if t < self.params.damping_time and phase in ("kick", "correct"):
             share = 0.5 if phase == "kick" else 1.0
             damping = math.exp(-self.params.damping_rate(t) * share * dt)
-        moved, mover = advect_module.advect(
+        first_far = advect_module.advect(
             PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
-            not self.phys.summation, damping, self.phys.use_shifting, self.shift, self.x_start,
-            self.v_start, self.rho_start)
-        if moved > self.grid.cell_size.min() and self.fault[0] == NO_FAULT:
-            self.fault = (MOVED_TOO_FAR, int(mover))
+            not self.phys.summation, damping, self.phys.use_shifting, self.shift,
+            self.grid.cell_size.min(), self.x_start, self.v_start, self.rho_start)
+        if first_far >= 0 and self.fault[0] == NO_FAULT:
+            self.fault = (MOVED_TOO_FAR, int(first_far))
 
     def move_body(self, phase: str, dt: float) -> None:
         pt, bd = self.particles, self.bodies
