@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..faults import NO_FAULT
+from ..grid import make_grid, n_cells
 from ..particles import FLUID, Bodies, Particles
 from ..plan import StagePlan
-from ..reference.table import make_grid, n_cells
 from ..scene import Parameters
 from . import advect as advect_module
 from . import body as body_module

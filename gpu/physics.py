@@ -92,7 +92,7 @@ def pack_physics(params: Parameters, box_length: np.ndarray, real) -> np.ndarray
 
 
 def pack_grid(grid) -> np.ndarray:
-    """`struct Grid` from a reference.table.Grid (lo, cell_size, shape, box_length)."""
+    """`struct Grid` from a twinsph.grid.Grid (lo, cell_size, shape, box_length)."""
     dim = len(grid.lo)
     out = np.zeros(1, GRID_DTYPE)
     for name, value in (("lo", grid.lo), ("cell_size", grid.cell_size),

@@ -36,6 +36,7 @@ class SimulationResult:
     body_id: np.ndarray
     bodies: dict[str, np.ndarray]  # per-body time series, see `Recorder`
     front: dict[str, np.ndarray]  # {"t": (S,), "x": (S,)} surge front, if the scene has one
+    gauges: dict[str, np.ndarray]  # {column: (S,)} from `simulate(gauges=...)`
     steps: int
     t: float
     wall_time: float
@@ -214,7 +215,7 @@ class Simulation:
         return SimulationResult(
             x=particles.x, v=particles.v, rho=particles.rho, p=particles.p,
             kind=particles.kind, body_id=particles.body_id,
-            bodies=rec.body_series(), front=rec.front_series(),
+            bodies=rec.body_series(), front=rec.front_series(), gauges=rec.gauge_series(),
             steps=self.steps, t=self.t, wall_time=wall_time,
             stage_times=dict(self.stage_times), plan=self.plan, params=self.params,
             backend=self.backend_name, precision=self.backend.precision,
@@ -235,17 +236,20 @@ def simulate(
     max_steps: int | None = None,
     case: str | None = None,
     case_params: dict | None = None,
+    gauges=None,
 ) -> SimulationResult:
     """Run `scene` to `t_end` seconds on `backend` ('auto', 'reference', 'gpu').
 
     With `out`, writes snapshots (`.npz`, every `output_interval` s of simulated time,
-    default t_end/20) and `run.json` there. Time series (bodies, surge front) are sampled
-    every `sample_interval` s (default t_end/200). Returns a `SimulationResult`.
+    default t_end/20) and `run.json` there. Time series (bodies, surge front, and the
+    `gauges`, a `twinsph.gauges.Gauges`, written to gauges.csv) are sampled every
+    `sample_interval` s (default t_end/200). Returns a `SimulationResult`.
     """
     from .output import RunWriter
 
     sim = Simulation(scene, backend=backend, precision=precision)
     recorder = Recorder(sim, sample_interval=sample_interval or max(t_end, 1e-12) / 200)
+    recorder.gauges = gauges
     writer = None
     if out is not None:
         writer = RunWriter(Path(out), sim, case=case, case_params=case_params,

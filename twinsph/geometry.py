@@ -12,7 +12,8 @@ Spacing choices (SI units):
   both keep their edge row, each with its own normal, so the tangential weights of one face
   sum to one right up to the edge. A wall particle carries the mass of a fluid particle,
   rho0 dx^d (it enters only through the factor m_k / (m_a + m_k) of Monaghan 2005);
-- bodies: surface particles at spacing <= dx (circle: 2 pi r / ceil(2 pi r / dx); sphere: a
+- bodies: they displace fluid boxes (no fluid particle inside a body or within dx of its
+  surface); surface particles at spacing <= dx (circle: 2 pi r / ceil(2 pi r / dx); sphere: a
   Fibonacci lattice of ceil(4 pi r^2 / dx^2) points; rectangle and box: a lattice per face as
   for walls). Each carries M / n_k of the body's mass M; M and the moments of inertia come
   from the solid shape (FORMULAS.md section 12), not from the particles.
@@ -166,6 +167,15 @@ def principal_inertia(shape: str, size: tuple[float, ...], mass: float) -> np.nd
     return mass / 12.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
 
 
+def near_body(x: np.ndarray, spec, gap: float) -> np.ndarray:
+    """Points inside the body's solid shape or less than `gap` outside its surface."""
+    offset = x - np.asarray(spec.center)
+    if spec.shape in ("circle", "sphere"):
+        return np.linalg.norm(offset, axis=1) < spec.size[0] + gap
+    half = 0.5 * np.asarray(spec.size) + gap
+    return np.all(np.abs(offset) < half, axis=1)
+
+
 def hydrostatic_density(params: Parameters, depth: np.ndarray) -> np.ndarray:
     """rho = rho0 [1 + rho0 |g| depth / B]^(1/gamma): inverse Tait EOS (FORMULAS.md 3)."""
     g = float(np.linalg.norm(params.gravity))
@@ -199,6 +209,12 @@ def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies
 
     for box in scene.fluid_boxes:
         x = lattice_points(box.lo, box.hi, dx)
+        # a body displaces the fluid: none inside it or within dx of its surface (the
+        # repulsive force's stand-off, as for tank walls)
+        keep = np.ones(len(x), bool)
+        for spec in scene.bodies:
+            keep &= ~near_body(x, spec, dx)
+        x = x[keep]
         v = np.tile(box.velocity, (len(x), 1))
         if box.hydrostatic:
             rho = hydrostatic_density(params, box.hi[1] - x[:, 1])

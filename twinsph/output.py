@@ -109,6 +109,11 @@ class RunWriter:
             np.savetxt(self.out / "front.csv", np.column_stack([front["t"], front["x"]]),
                        delimiter=",", header="t [s],front x [m]", comments="")
             series["front"] = "front.csv"
+        gauge_table = recorder.gauge_series()
+        if gauge_table:
+            np.savetxt(self.out / "gauges.csv", np.column_stack(list(gauge_table.values())),
+                       delimiter=",", header=",".join(gauge_table), comments="")
+            series["gauges"] = "gauges.csv"
         bodies = recorder.body_series()
         if bodies:
             import io

@@ -25,6 +25,8 @@ class Recorder:
         self.fronts: list[float] = []
         self.body_rows: list[dict[str, np.ndarray]] = []
         self.on_sample: Callable | None = None
+        self.gauges = None  # a twinsph.gauges.Gauges, sampled with the rest
+        self.gauge_rows: list[list[float]] = []
         self.has_front = sim.particle_counts["fluid"] > 0 and any(
             g != 0.0 for g in sim.params.gravity
         )
@@ -48,6 +50,10 @@ class Recorder:
             self.next_time += self.sample_interval
         if self.has_front:
             self.fronts.append(sim.backend.front_position())
+        if self.gauges is not None:
+            particles, _ = sim.backend.state()
+            self.gauge_rows.append(self.gauges.sample(sim.t, particles, sim.params,
+                                                      getattr(sim.backend, "lost", 0)))
         if sim.plan.has_bodies:
             bd = sim.backend.bodies_state()
             self.body_rows.append({
@@ -66,6 +72,13 @@ class Recorder:
         for key in self.body_rows[0]:
             out[key] = np.stack([row[key] for row in self.body_rows])
         return out
+
+    def gauge_series(self) -> dict[str, np.ndarray]:
+        """{column name: (S,) values} of the gauges, if any were asked for."""
+        if self.gauges is None or not self.gauge_rows:
+            return {}
+        table = np.asarray(self.gauge_rows, dtype=np.float64)
+        return {name: table[:, i] for i, name in enumerate(self.gauges.columns())}
 
     def front_series(self) -> dict[str, np.ndarray]:
         if not self.has_front:

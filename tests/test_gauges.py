@@ -1,0 +1,90 @@
+"""Gauges read known values: hydrostatic pressure at a probe, the height of a column at
+rest, the kinetic energy of the Taylor-Green vortex, the force on a body held still."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import twinsph
+from twinsph import cases
+from twinsph.gauges import Gauges, column_height_at, kernel_values, kinetic_energy, pressure_at
+from twinsph.geometry import build_particles
+from twinsph.reference.kernels import KERNEL_IDS, kernel_norm, kernel_w
+
+G = 9.81
+
+
+@pytest.mark.parametrize("kernel", ["wendland", "cubic"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_gauge_kernel_equals_the_reference_kernel(kernel, dim):
+    params = twinsph.Scene(dim, 0.01, kernel=kernel, c0=10.0).resolve()
+    r = np.linspace(0.0, 2.2 * params.h, 57)
+    kid = KERNEL_IDS[kernel]
+    alpha = kernel_norm(kid, dim, params.h)
+    expected = [kernel_w(kid, ri / params.h, alpha) for ri in r]
+    np.testing.assert_allclose(kernel_values(params, r), expected, rtol=1e-13, atol=0)
+
+
+def _still_tank(dim=2):
+    scene = cases.get("hydrostatic", dim=dim, water_depth=0.4, dx=0.02)
+    params = scene.resolve()
+    particles, _ = build_particles(scene, params)
+    return particles, params
+
+
+def test_pressure_probe_reads_hydrostatic_pressure_in_still_water():
+    particles, params = _still_tank()
+    depth = 0.4
+    probes = np.array([(0.4, 0.05), (0.4, 0.2), (0.2, 0.31)])
+    expected = 1000 * G * (depth - probes[:, 1])
+    measured = pressure_at(probes, particles, params)
+    assert np.all(np.abs(measured - expected) < 0.01 * 1000 * G * depth), measured
+
+
+def test_pressure_probe_outside_the_fluid_is_nan():
+    particles, params = _still_tank()
+    assert np.isnan(pressure_at([(0.4, 0.55)], particles, params)[0])
+
+
+def test_column_height_of_water_at_rest_is_its_depth():
+    particles, params = _still_tank()
+    heights = column_height_at([0.1, 0.4, 0.7], particles, params)
+    np.testing.assert_allclose(heights, 0.4, atol=1e-9)
+
+
+def test_column_height_ignores_a_lone_drop_above_the_surface():
+    particles, params = _still_tank()
+    drop = np.flatnonzero(particles.kind == 0)[0]
+    particles.x[drop] = (0.41, 0.7)
+    assert column_height_at([0.41], particles, params)[0] == pytest.approx(0.4, abs=1e-9)
+
+
+def test_kinetic_energy_of_the_taylor_green_vortex():
+    """E = rho0 L^2 U^2 / 4 per metre of depth (FORMULAS.md 9), to the lattice's accuracy."""
+    scene = cases.get("taylor-green", dim=2)
+    particles, _ = build_particles(scene, scene.resolve())
+    assert kinetic_energy(particles) == pytest.approx(1000 * 1.0 * 1.0 / 4, rel=1e-9)
+
+
+def test_force_on_a_body_held_still_in_still_water_is_its_buoyancy():
+    """A fixed disc (R = 0.06 m) under 0.2 m of water: the mean hydrodynamic force over the
+    last 0.2 s is upward and within 15% of rho0 g pi (R + dx)^2. The repulsive force keeps
+    the fluid about one dx off the body's surface, so the body displaces a disc of radius
+    about R + dx (with R alone the buoyancy would be 26% lower at this dx); the gauges run
+    and are written to gauges.csv."""
+    dx, radius, depth, width = 0.01, 0.06, 0.4, 0.8
+    scene = twinsph.Scene(2, dx, damping_time=0.3)
+    scene.add_tank((0, 0), (width, 0.6))
+    scene.add_fluid_box((0, 0), (width, depth), hydrostatic=True)
+    scene.add_body("circle", (width / 2, 0.2), radius, density=1000.0, fixed=True)
+    gauges = Gauges(pressure_points=[(width / 4, 0.1)], height_at=[width / 4])
+    result = twinsph.simulate(scene, backend="reference", t_end=0.6, progress=False,
+                              sample_interval=0.02, gauges=gauges)
+    late = result.bodies["t"] > 0.4
+    lift = result.bodies["force"][late, 0, 1].mean()
+    assert lift == pytest.approx(1000 * G * np.pi * (radius + dx) ** 2, rel=0.15)
+    assert np.abs(result.bodies["center"] - (width / 2, 0.2)).max() == 0.0  # held still
+    assert result.gauges["height at x=0.2 [m]"][-1] == pytest.approx(depth, abs=dx)
+    probe = result.gauges["p(0.2, 0.1) [Pa]"][-1]
+    assert probe == pytest.approx(1000 * G * (depth - 0.1), rel=0.05)
