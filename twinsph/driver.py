@@ -18,7 +18,7 @@ import numpy as np
 from .backends import make_backend, resolve_backend
 from .faults import NO_FAULT, SimulationFault
 from .geometry import build_particles, default_domain
-from .particles import FLUID, Particles
+from .particles import BODY, FLUID, WALL, Particles
 from .plan import STAGES, StagePlan, make_plan
 from .recorder import Recorder
 from .scene import Parameters, Scene
@@ -52,7 +52,7 @@ class SimulationResult:
 
 
 def _validate_layout(particles: Particles, params: Parameters, domain) -> None:
-    if particles.count(FLUID) == 0 and particles.n == 0:
+    if particles.n == 0:
         raise ValueError("scene has no particles: add a fluid box, fluid particles or a body")
     lo, hi = (np.asarray(b) for b in domain)
     inside = np.all((particles.x >= lo) & (particles.x < hi), axis=1)
@@ -85,8 +85,8 @@ class Simulation:
         self.particle_counts = {
             "total": particles.n,
             "fluid": particles.count(FLUID),
-            "wall": int(np.count_nonzero(particles.kind == 1)),
-            "body": int(np.count_nonzero(particles.kind == 2)),
+            "wall": particles.count(WALL),
+            "body": particles.count(BODY),
         }
         self.stage_times = {s: 0.0 for s in STAGES}
         self.steps = 0
