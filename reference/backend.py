@@ -157,6 +157,25 @@ class ReferenceBackend:
         return {"drho": self.drho.copy(), "acc": self.acc.copy(),
                 "contact_acc": self.contact_acc.copy(), "visc_max": self.visc_max.copy()}
 
+    def restart_state(self) -> dict[str, np.ndarray]:
+        """What a checkpoint needs beyond the particles and bodies to continue the run
+        bit-identically: the last evaluation's rates and neighbour counts, the shift."""
+        return {"drho": self.drho.copy(), "acc": self.acc.copy(),
+                "contact_acc": self.contact_acc.copy(), "visc_max": self.visc_max.copy(),
+                "shift": self.shift.copy(), "n_fluid_neighbours": self.n_fluid_neighbours.copy(),
+                "lost": np.array(self.lost)}
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        """Load `restart_state()` arrays back (after construction from the saved particles)."""
+        self.build_table()  # the table and cell_of of the saved positions
+        for name in ("drho", "acc", "contact_acc", "visc_max", "shift", "n_fluid_neighbours"):
+            target = getattr(self, name)
+            if saved[name].shape != target.shape:
+                raise ValueError(f"checkpoint field {name!r} has shape {saved[name].shape}, "
+                                 f"expected {target.shape}")
+            target[...] = saved[name]
+        self.lost = int(saved["lost"])
+
     def neighbour_pairs(self) -> np.ndarray:
         """(P, 2) ordered pairs within the support, found through the table."""
         pt = self.particles

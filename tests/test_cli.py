@@ -235,3 +235,18 @@ def test_python_dash_m_twinsph_runs_the_installed_cli(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert "dam-break: " in done.stdout
+
+
+def test_run_writes_a_checkpoint_and_restart_goes_on_from_it(tmp_path):
+    first = tmp_path / "first"
+    assert main(["run", "dam-break", "--dx", "0.0365", "--t-end", "0.01",
+                 "--checkpoint-interval", "0.005", "--out", str(first), "--no-progress"]) == 0
+    checkpoint = first / "checkpoint.npz"
+    assert checkpoint.is_file()
+    second = tmp_path / "second"
+    assert main(["run", "dam-break", "--dx", "0.0365", "--t-end", "0.02", "--restart",
+                 str(checkpoint), "--out", str(second), "--no-progress"]) == 0
+    record = json.loads((second / "run.json").read_text())
+    assert record["simulated_time"] >= 0.02
+    assert main(["run", "dam-break", "--restart", str(tmp_path / "none.npz"), "--out",
+                 str(tmp_path / "third"), "--no-progress"]) == 2

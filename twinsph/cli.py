@@ -26,7 +26,7 @@ from .scene import PARAMETER_DOCS
 EXIT_INPUT, EXIT_FAULT, EXIT_INTERRUPTED = 2, 3, 130
 
 #: Time-series files a run may write beside run.json (see twinsph.output.RunWriter).
-SERIES_FILES = ("front.csv", "bodies.npz")
+SERIES_FILES = ("front.csv", "bodies.npz", "gauges.csv")
 
 
 class InputError(ValueError):
@@ -126,6 +126,19 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_float,
         metavar="S",
         help="simulated seconds between snapshots (default t_end/20)",
+    )
+    run.add_argument(
+        "--checkpoint-interval",
+        type=_positive_float,
+        metavar="S",
+        help="simulated seconds between checkpoints (OUT/checkpoint.npz, written atomically; "
+        "also written on Ctrl-C); default none",
+    )
+    run.add_argument(
+        "--restart",
+        type=Path,
+        metavar="PATH",
+        help="go on from a checkpoint written by an earlier run of this case",
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(handler=command_run)
@@ -315,6 +328,8 @@ def command_run(args: argparse.Namespace) -> int:
     t_end = args.t_end if args.t_end is not None else default_t_end(args.case, args.dim, given)
     out = args.out if args.out is not None else Path("runs") / f"{args.case}-{args.dim}d"
 
+    if args.restart is not None:
+        print(f"restarting from {args.restart}")
     backend, reason, n, counts, plan = _preview(scene, args.backend)
     print(
         f"case {args.case}, {args.dim}D, dx = {scene.dx:g} m, t_end = {t_end:g} s, "
@@ -328,7 +343,7 @@ def command_run(args: argparse.Namespace) -> int:
     started = time.time()
     try:
         result = simulate(
-            scene,
+            None if args.restart is not None else scene,
             backend=args.backend,
             t_end=t_end,
             precision=args.precision,
@@ -337,6 +352,8 @@ def command_run(args: argparse.Namespace) -> int:
             output_interval=args.output_interval,
             case=args.case,
             case_params=given,
+            checkpoint_interval=args.checkpoint_interval,
+            restart=args.restart,
         )
     except SimulationFault as fault:
         print(f"twinsph: {fault}", file=sys.stderr)

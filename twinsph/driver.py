@@ -74,21 +74,11 @@ class Simulation:
 
     def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None):
         self.scene = scene
-        self.params = scene.resolve()
-        particles, bodies = build_particles(scene, self.params)
-        self.domain = default_domain(particles, self.params)
-        _validate_layout(particles, self.params, self.domain)
-        self.plan = make_plan(self.params, particles)
-        self.backend_name, self.backend_reason = resolve_backend(backend)
-        self.backend = make_backend(self.backend_name, particles, bodies, self.params,
-                                    self.plan, self.domain, precision)
-        self.particle_counts = {
-            "total": particles.n,
-            "fluid": particles.count(FLUID),
-            "wall": particles.count(WALL),
-            "body": particles.count(BODY),
-        }
-        self.stage_times = {s: 0.0 for s in STAGES}
+        params = scene.resolve()
+        particles, bodies = build_particles(scene, params)
+        domain = default_domain(particles, params)
+        _validate_layout(particles, params, domain)
+        self._setup(params, particles, bodies, domain, backend, precision)
         self.steps = 0
         self._clock = self.backend.clock(0.0)
         self._evaluate()
@@ -97,6 +87,47 @@ class Simulation:
         self._dt = self.backend.time_step()
         self._read_clock()
         self._check()
+
+    def _setup(self, params, particles, bodies, domain, backend, precision) -> None:
+        self.params = params
+        self.domain = domain
+        self.plan = make_plan(params, particles)
+        self.backend_name, self.backend_reason = resolve_backend(backend)
+        self.backend = make_backend(self.backend_name, particles, bodies, params, self.plan,
+                                    domain, precision)
+        self.particle_counts = {
+            "total": particles.n,
+            "fluid": particles.count(FLUID),
+            "wall": particles.count(WALL),
+            "body": particles.count(BODY),
+        }
+        self.stage_times = {s: 0.0 for s in STAGES}
+
+    @classmethod
+    def from_checkpoint(cls, path, backend: str | None = None,
+                        precision: str | None = None) -> Simulation:
+        """The run saved at `path` (twinsph.checkpoint), ready to go on; by default on the
+        backend and in the precision it was saved from (bit-identical continuation there)."""
+        from .checkpoint import read_checkpoint
+
+        saved = read_checkpoint(path)
+        meta = saved["meta"]
+        sim = cls.__new__(cls)
+        sim.scene = None
+        sim._setup(saved["params"], saved["particles"], saved["bodies"],
+                   tuple(np.asarray(b) for b in meta["domain"]), backend or meta["backend"],
+                   precision or meta["precision"])
+        if not hasattr(sim.backend, "restore"):
+            raise ValueError(f"backend={sim.backend_name!r} cannot restart from a checkpoint "
+                             "yet: use backend='reference'")
+        sim.backend.restore(saved["backend"])
+        sim.steps = int(meta["steps"])
+        sim.stage_times.update(meta["stage_times"])
+        sim._clock = sim.backend.clock(meta["t"])
+        sim._dt = sim.backend.clock(meta["dt"])
+        sim._read_clock()
+        sim._check()
+        return sim
 
     # ----------------------------------------------------------------- one step
     def _stage(self, name: str, *args) -> None:
@@ -225,7 +256,7 @@ class Simulation:
 
 
 def simulate(
-    scene: Scene,
+    scene: Scene | None,
     backend: str = "auto",
     t_end: float = 1.0,
     precision: str | None = None,
@@ -237,28 +268,43 @@ def simulate(
     case: str | None = None,
     case_params: dict | None = None,
     gauges=None,
+    checkpoint_interval: float | None = None,
+    restart: str | Path | None = None,
 ) -> SimulationResult:
     """Run `scene` to `t_end` seconds on `backend` ('auto', 'reference', 'gpu').
 
     With `out`, writes snapshots (`.npz`, every `output_interval` s of simulated time,
     default t_end/20) and `run.json` there. Time series (bodies, surge front, and the
     `gauges`, a `twinsph.gauges.Gauges`, written to gauges.csv) are sampled every
-    `sample_interval` s (default t_end/200). Returns a `SimulationResult`.
+    `sample_interval` s (default t_end/200). With `out` and `checkpoint_interval`, writes
+    `checkpoint.npz` there every that many seconds of simulated time, atomically, and once
+    more if the run is interrupted (Ctrl-C). `restart` (a checkpoint path; `scene` may then
+    be None) goes on from a checkpoint instead of starting the scene. Returns a
+    `SimulationResult`.
     """
     from .output import RunWriter
 
-    sim = Simulation(scene, backend=backend, precision=precision)
+    if restart is not None:
+        sim = Simulation.from_checkpoint(restart, backend=None if backend == "auto" else backend,
+                                         precision=precision)
+    elif scene is None:
+        raise ValueError("scene=None is not valid: give a scene, or restart= a checkpoint")
+    else:
+        sim = Simulation(scene, backend=backend, precision=precision)
     recorder = Recorder(sim, sample_interval=sample_interval or max(t_end, 1e-12) / 200)
     recorder.gauges = gauges
     writer = None
     if out is not None:
         writer = RunWriter(Path(out), sim, case=case, case_params=case_params,
-                           output_interval=output_interval or max(t_end, 1e-12) / 20)
+                           output_interval=output_interval or max(t_end, 1e-12) / 20,
+                           checkpoint_interval=checkpoint_interval)
         recorder.on_sample = writer.maybe_snapshot
     wall_start = time.perf_counter()
     try:
         sim.run(t_end, recorder=recorder, progress=progress, max_steps=max_steps)
     except (SimulationFault, KeyboardInterrupt) as stop:
+        if writer is not None and isinstance(stop, KeyboardInterrupt):
+            writer.write_checkpoint(sim)
         if writer is not None:
             writer.finish(sim, recorder, time.perf_counter() - wall_start, stopped=str(stop)
                           or type(stop).__name__)

@@ -67,18 +67,39 @@ class RunWriter:
     """Writes a run's snapshots at a fixed simulated-time interval, then its run.json."""
 
     def __init__(self, out: Path, sim, case: str | None, case_params: dict | None,
-                 output_interval: float) -> None:
+                 output_interval: float, checkpoint_interval: float | None = None) -> None:
         if not (output_interval > 0):
             raise ValueError(f"output_interval={output_interval!r} is not valid: expected > 0 s")
         self.out = out
         self.case = case
         self.case_params = case_params or {}
         self.output_interval = output_interval
-        self.next_output = 0.0
+        self.next_output = sim.t
         self.snapshots: list[dict] = []
+        if checkpoint_interval is not None and not checkpoint_interval > 0:
+            raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid: "
+                             "expected > 0 s")
+        if checkpoint_interval is not None and not hasattr(sim.backend, "restart_state"):
+            raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid on "
+                             f"backend={sim.backend_name!r}: it cannot write checkpoints yet "
+                             "(the reference can)")
+        self.checkpoint_interval = checkpoint_interval
+        self.next_checkpoint = sim.t + (checkpoint_interval or np.inf)
         (out / "snapshots").mkdir(parents=True, exist_ok=True)
 
+    def write_checkpoint(self, sim) -> Path | None:
+        """checkpoint.npz in the run folder (atomic), if checkpoints were asked for."""
+        if self.checkpoint_interval is None:
+            return None
+        from .checkpoint import write_checkpoint
+
+        return write_checkpoint(self.out / "checkpoint.npz", sim)
+
     def maybe_snapshot(self, sim, sampled: bool = False) -> None:
+        if sim.t >= self.next_checkpoint:
+            self.write_checkpoint(sim)
+            while self.next_checkpoint <= sim.t:
+                self.next_checkpoint += self.checkpoint_interval
         if sim.t + 1e-12 * max(1.0, sim.t) < self.next_output:
             return
         self.write_snapshot(sim)
@@ -126,8 +147,8 @@ class RunWriter:
             "case": self.case,
             "case_parameters": self.case_params,
             "parameters": sim.params.as_dict(),
-            "dx": sim.scene.dx,
-            "dim": sim.scene.dim,
+            "dx": sim.params.dx,
+            "dim": sim.params.dim,
             "backend": sim.backend_name,
             "backend_reason": sim.backend_reason,
             "precision": sim.backend.precision,

@@ -35,7 +35,9 @@ class Recorder:
         """When the recorder (or its writer) next wants to look at the run [s]."""
         event = self.next_time
         if self.on_sample is not None and hasattr(self.on_sample, "__self__"):
-            event = min(event, getattr(self.on_sample.__self__, "next_output", np.inf))
+            writer = self.on_sample.__self__
+            event = min(event, getattr(writer, "next_output", np.inf),
+                        getattr(writer, "next_checkpoint", np.inf))
         return event
 
     def sample(self, sim, force: bool = False) -> None:
