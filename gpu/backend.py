@@ -207,6 +207,41 @@ class GpuBackend:
         return {"drho": st.to_scene_order("drho"), "acc": st.to_scene_order("acc"),
                 "contact_acc": contact, "visc_max": st.to_scene_order("visc_max")}
 
+    RESTART_FIELDS = ("drho", "acc", "contact_acc", "visc_max", "shift", "n_fluid_neighbours")
+
+    def restart_state(self) -> dict[str, np.ndarray]:
+        """What a checkpoint needs beyond the particles and bodies (scene order): the last
+        evaluation's rates and neighbour counts, the shift, the lost count."""
+        st = self.particles
+        out = {}
+        for name in self.RESTART_FIELDS:
+            if st.has(name):
+                out[name] = st.to_scene_order(name)
+            else:  # a term this scene does not run: the reference's placeholder shape
+                out[name] = np.zeros((st.n, st.dim) if name == "contact_acc" else (1, st.dim))
+        out["lost"] = np.array(self.lost)
+        return out
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        """Load `restart_state()` arrays back, right after construction from the saved
+        particles (device arrays still in scene order), then sort as the saved run had:
+        the table of the saved positions gives the same order, so the run goes on
+        bit-identically."""
+        import cupy
+
+        st = self.particles
+        for name in self.RESTART_FIELDS:
+            if not st.has(name):
+                continue
+            target = st.front[name]
+            values = np.asarray(saved[name])
+            if values.size != target.size:
+                raise ValueError(f"checkpoint field {name!r} has shape {values.shape}, "
+                                 f"expected {tuple(target.shape)}")
+            target[...] = cupy.asarray(values.reshape(target.shape).astype(target.dtype))
+        self.lost_count[...] = int(saved["lost"])
+        self.build_table()
+
     def neighbour_pairs(self) -> np.ndarray:
         """(P, 2) ordered pairs within the support, found through the table (scene indices)."""
         return table_module.neighbour_pairs(self.kernels["table"], self.particles,

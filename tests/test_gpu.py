@@ -324,3 +324,30 @@ def test_fault_reports_original_particle_index():
     gpu = GpuBackend(particles, bodies, sim.params, sim.plan, sim.domain, "float64")
     gpu.build_table()
     assert gpu.check() == (NOT_FINITE, target)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_gpu_restart_mid_run_with_a_moving_body_ends_bit_identical(tmp_path, precision):
+    """A water entry (the ball moving) checkpointed after 60 steps and restarted ends, after
+    60 more, bit-identical to the uninterrupted 120-step run on the same device."""
+    from dataclasses import fields as dataclass_fields
+
+    from twinsph.checkpoint import write_checkpoint
+
+    scene = cases.get("water-entry", dim=2, dx=0.11 / 6)
+    whole = Simulation(scene, backend="gpu", precision=precision)
+    whole.run(1.0, progress=False, max_steps=120)
+    first = Simulation(scene, backend="gpu", precision=precision)
+    first.run(1.0, progress=False, max_steps=60)
+    path = write_checkpoint(tmp_path / "checkpoint.npz", first)
+    second = Simulation.from_checkpoint(path)
+    assert second.backend_name == "gpu" and second.backend.precision == precision
+    second.run(1.0, progress=False, max_steps=60)
+    pa, ba = whole.backend.state()
+    pb, bb = second.backend.state()
+    for f in dataclass_fields(pa):
+        assert np.array_equal(getattr(pa, f.name), getattr(pb, f.name)), f.name
+    for f in dataclass_fields(ba):
+        assert np.array_equal(getattr(ba, f.name), getattr(bb, f.name)), f.name
+    assert (whole.t, whole.dt, whole.steps) == (second.t, second.dt, second.steps)
