@@ -126,13 +126,17 @@ class ReferenceBackend:
         return time_step(dt_f, dt_cv, dt_body, self.phys)
 
     def check(self) -> tuple[int, int]:
-        """(code, particle) of the first fault since the last check, or (NO_FAULT, -1)."""
-        if self.fault[0] != NO_FAULT:
-            return self.fault
+        """(code, particle) of the step's fault, or (NO_FAULT, -1). Among several faults of
+        one step, the lowest particle index, then the lowest code: the GPU's rule."""
         pt = self.particles
         code, particle = first_fault(pt.x, pt.v, pt.rho, pt.kind, self.cell_of,
                                      self.params.rho0, self.params.density_band)
-        self.fault = (int(code), int(particle))
+        faults = [(particle, code)] if code != NO_FAULT else []
+        if self.fault[0] != NO_FAULT:
+            faults.append((self.fault[1], self.fault[0]))
+        if faults:
+            particle, code = min(faults)
+            self.fault = (int(code), int(particle))
         return self.fault
 
     def state(self) -> tuple[Particles, Bodies]:
