@@ -164,10 +164,8 @@ class ReferenceBackend:
     def restart_state(self) -> dict[str, np.ndarray]:
         """What a checkpoint needs beyond the particles and bodies to continue the run
         bit-identically: the last evaluation's rates and neighbour counts, the shift."""
-        return {"drho": self.drho.copy(), "acc": self.acc.copy(),
-                "contact_acc": self.contact_acc.copy(), "visc_max": self.visc_max.copy(),
-                "shift": self.shift.copy(), "n_fluid_neighbours": self.n_fluid_neighbours.copy(),
-                "lost": np.array(self.lost)}
+        return {**self.derivatives(), "shift": self.shift.copy(),
+                "n_fluid_neighbours": self.n_fluid_neighbours.copy(), "lost": np.array(self.lost)}
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         """Load `restart_state()` arrays back (after construction from the saved particles)."""

@@ -298,7 +298,7 @@ def simulate(
         writer = RunWriter(Path(out), sim, case=case, case_params=case_params,
                            output_interval=output_interval or max(t_end, 1e-12) / 20,
                            checkpoint_interval=checkpoint_interval)
-        recorder.on_sample = writer.maybe_snapshot
+        recorder.writer = writer
     wall_start = time.perf_counter()
     try:
         sim.run(t_end, recorder=recorder, progress=progress, max_steps=max_steps)

@@ -95,7 +95,7 @@ class RunWriter:
 
         return write_checkpoint(self.out / "checkpoint.npz", sim)
 
-    def maybe_snapshot(self, sim, sampled: bool = False) -> None:
+    def maybe_snapshot(self, sim) -> None:
         if sim.t >= self.next_checkpoint:
             self.write_checkpoint(sim)
             while self.next_checkpoint <= sim.t:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 
@@ -24,7 +22,7 @@ class Recorder:
         self.times: list[float] = []
         self.fronts: list[float] = []
         self.body_rows: list[dict[str, np.ndarray]] = []
-        self.on_sample: Callable | None = None
+        self.writer = None  # a twinsph.output.RunWriter: snapshots, checkpoints
         self.gauges = None  # a twinsph.gauges.Gauges, sampled with the rest
         self.gauge_rows: list[list[float]] = []
         self.has_front = sim.particle_counts["fluid"] > 0 and any(
@@ -33,17 +31,14 @@ class Recorder:
 
     def next_event_time(self) -> float:
         """When the recorder (or its writer) next wants to look at the run [s]."""
-        event = self.next_time
-        if self.on_sample is not None and hasattr(self.on_sample, "__self__"):
-            writer = self.on_sample.__self__
-            event = min(event, getattr(writer, "next_output", np.inf),
-                        getattr(writer, "next_checkpoint", np.inf))
-        return event
+        if self.writer is None:
+            return self.next_time
+        return min(self.next_time, self.writer.next_output, self.writer.next_checkpoint)
 
     def sample(self, sim, force: bool = False) -> None:
         if not force and sim.t < self.next_time:
-            if self.on_sample is not None:
-                self.on_sample(sim, sampled=False)
+            if self.writer is not None:
+                self.writer.maybe_snapshot(sim)
             return
         if self.times and self.times[-1] == sim.t:
             return
@@ -64,8 +59,8 @@ class Recorder:
                 "torque": bd.torque, "contact_force": bd.contact_force,
                 "contact_torque": bd.contact_torque,
             })
-        if self.on_sample is not None:
-            self.on_sample(sim, sampled=True)
+        if self.writer is not None:
+            self.writer.maybe_snapshot(sim)
 
     def body_series(self) -> dict[str, np.ndarray]:
         if not self.body_rows:
