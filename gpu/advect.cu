@@ -206,6 +206,11 @@ extern "C" __global__ void time_step(
     if (viscous_cap < dt) dt = viscous_cap;
 #endif
     dt_out[0] = dt;
-    // the first step with a fault keeps it: later steps cannot replace it
-    if (fault[FAULT_FIRST] == NO_FAULT_KEY) fault[FAULT_FIRST] = fault[FAULT_PENDING];
+    // the first step with a fault keeps it, with that step's number: later steps cannot
+    // replace it
+    if (fault[FAULT_FIRST] == NO_FAULT_KEY && fault[FAULT_PENDING] != NO_FAULT_KEY) {
+        fault[FAULT_FIRST] = fault[FAULT_PENDING];
+        fault[FAULT_STEP] = fault[FAULT_CALLS];
+    }
+    fault[FAULT_CALLS] += 1;
 }

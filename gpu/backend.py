@@ -83,7 +83,10 @@ class GpuBackend:
         self.rigid = (body_module.DeviceBodies(particles, bodies, params.gravity)
                       if plan.has_bodies else None)
         self.host_bodies = bodies.copy()
-        self.fault = cupy.asarray(np.full(2, NO_FAULT_KEY, np.uint64))
+        # [pending, first, time_step calls, calls at the first fault] (sph.cuh FAULT_*)
+        self.fault = cupy.asarray(np.array([NO_FAULT_KEY, NO_FAULT_KEY, 0, NO_FAULT_KEY],
+                                           np.uint64))
+        self.fault_time_step_calls: int | None = None
         self.lost_count = cupy.zeros(1, cupy.int32)
         n_blocks = advect_module.MAX_REDUCE_BLOCKS
         self.block_acc2 = cupy.zeros(n_blocks, cupy.float64)
@@ -156,10 +159,16 @@ class GpuBackend:
                                        self.rigid, self.block_acc2, self.block_visc, self.fault)
 
     def check(self) -> tuple[int, int]:
-        """(code, original particle index) of the first fault, or (NO_FAULT, -1)."""
-        pending, first = (int(k) for k in self.fault.get())
-        key = first if first != NO_FAULT_KEY else pending
+        """(code, original particle index) of the first fault, or (NO_FAULT, -1). Sets
+        `fault_time_step_calls`: how many time steps had been computed when the faulty step
+        ended (the driver turns it into the step number)."""
+        pending, first, calls, calls_at_fault = (int(k) for k in self.fault.get())
+        if first != NO_FAULT_KEY:
+            key, self.fault_time_step_calls = first, calls_at_fault
+        else:
+            key, self.fault_time_step_calls = pending, calls
         if key == NO_FAULT_KEY:
+            self.fault_time_step_calls = None
             return NO_FAULT, -1
         return key % FAULT_CODES, key // FAULT_CODES
 

@@ -38,6 +38,8 @@
 #define NO_FAULT_KEY 0xffffffffffffffffULL
 #define FAULT_PENDING 0    // faults of the step in progress (atomicMin)
 #define FAULT_FIRST 1      // the first step's fault, committed by time_step
+#define FAULT_CALLS 2      // time_step calls so far (one at set-up, then one per step)
+#define FAULT_STEP 3       // FAULT_CALLS when the first fault was committed
 
 // The constants every pair function reads, in the state's precision (gpu/physics.py packs
 // them; the field order there must match). All REAL, so the layout has no padding.

@@ -351,3 +351,36 @@ def test_gpu_restart_mid_run_with_a_moving_body_ends_bit_identical(tmp_path, pre
     for f in dataclass_fields(ba):
         assert np.array_equal(getattr(ba, f.name), getattr(bb, f.name)), f.name
     assert (whole.t, whole.dt, whole.steps) == (second.t, second.dt, second.steps)
+
+
+@pytest.mark.gpu
+def test_gpu_fault_names_the_step_it_happened_in_not_the_step_it_was_read():
+    """A lone particle set just below the cell grid's top (lo + shape * cell_size, up to a
+    cell above the domain bound), moving up, leaves the grid in step 1; the GPU reads its
+    fault record up to read_interval steps later, but reports step 1 and that particle,
+    like the reference."""
+    from twinsph.grid import make_grid
+
+    scene = cases.get("dam-break", dim=2, dx=0.146 / 8)
+    reports = {}
+    for backend in ("reference", "gpu"):
+        sim = Simulation(scene, backend=backend,
+                         precision=None if backend == "reference" else "float64")
+        grid = make_grid(*sim.domain, sim.params.support, sim.params.periodic)
+        top = grid.lo[1] + grid.shape[1] * grid.cell_size[1]
+        if backend == "reference":
+            sim.backend.particles.x[3, 1] = top - 1e-6
+            sim.backend.particles.v[3] = (0.0, 5.0)
+        else:
+            import cupy
+
+            st = sim.backend.particles
+            row = int(cupy.flatnonzero(st.original_id == 3)[0])
+            st.x[row, 1] = top - 1e-6
+            st.v[row] = cupy.asarray([0.0, 5.0])
+        with pytest.raises(Exception) as caught:
+            sim.run(1.0, progress=False)
+        reports[backend] = caught.value
+    for fault in reports.values():
+        assert fault.step == 1 and fault.particle == 3, str(fault)
+        assert "step 1" in str(fault) and "left the domain" in str(fault)

@@ -80,6 +80,7 @@ class Simulation:
         _validate_layout(particles, params, domain)
         self._setup(params, particles, bodies, domain, backend, precision)
         self.steps = 0
+        self._first_backend_step, self._setup_time_steps = 0, 1  # for fault step numbers
         self._clock = self.backend.clock(0.0)
         self._evaluate()
         if self.plan.has_bodies:
@@ -122,6 +123,7 @@ class Simulation:
                              "yet: use backend='reference'")
         sim.backend.restore(saved["backend"])
         sim.steps = int(meta["steps"])
+        sim._first_backend_step, sim._setup_time_steps = sim.steps, 0
         sim.stage_times.update(meta["stage_times"])
         sim._clock = sim.backend.clock(meta["t"])
         sim._dt = sim.backend.clock(meta["dt"])
@@ -178,8 +180,16 @@ class Simulation:
 
     def _check(self) -> None:
         code, particle = self.backend.check()
-        if code != NO_FAULT:
-            raise SimulationFault(code, self.steps, self.t, particle)
+        if code == NO_FAULT:
+            return
+        step, detail = self.steps, ""
+        calls = getattr(self.backend, "fault_time_step_calls", None)
+        if calls is not None:  # the GPU's record says which step; the host read it later
+            # the step that ended with time_step call number calls + 1 (set-up makes one)
+            step = self._first_backend_step + calls - self._setup_time_steps + 1
+            if step != self.steps:
+                detail = f"seen when the record was read at step {self.steps}, t = {self.t:.6g} s"
+        raise SimulationFault(code, step, self.t if not detail else math.nan, particle, detail)
 
     # ----------------------------------------------------------------- the loop
     def _steps_to_next_read(self, next_event: float, steps_left: int | None) -> int:

@@ -25,10 +25,8 @@ class SimulationFault(RuntimeError):
         self.time = time
         self.particle = particle
         self.quantity = FAULT_NAMES.get(code, f"fault {code}")
-        message = (
-            f"simulation stopped at step {step}, t = {time:.6g} s: particle {particle} "
-            f"{self.quantity}"
-        )
+        when = f"step {step}, t = {time:.6g} s" if time == time else f"step {step}"
+        message = f"simulation stopped at {when}: particle {particle} {self.quantity}"
         if detail:
             message += f" ({detail})"
         super().__init__(message)
