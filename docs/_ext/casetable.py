@@ -1,0 +1,68 @@
+"""Sphinx directive `case-table`: a shipped case's parameters, read from `twinsph.cases` at
+build time (so the page lists what `cases.info` says today, never a copy).
+
+    ```{case-table} dam-break
+    ```
+
+shows the summary, the parameters with their 2D defaults and docs (3D-only ones marked),
+the presets, the default spacing rule, t_end, c0, the scheme settings and the sources.
+"""
+
+from __future__ import annotations
+
+from docutils import nodes
+from docutils.statemachine import StringList
+from sphinx.util.docutils import SphinxDirective
+
+
+def _cell(value) -> str:
+    text = "derived" if value is None else repr(value)
+    return text.replace("|", "\\|")
+
+
+def case_markdown(name: str) -> list[str]:
+    """The Markdown lines that describe case `name` (2D defaults; 3D-only parameters too)."""
+    from twinsph import cases
+
+    info2, info3 = cases.info(name, 2), cases.info(name, 3)
+    lines = [f"*{info2.summary}.*", "", "| parameter | default | meaning |", "|---|---|---|"]
+    for key, (default, doc) in info3.parameters.items():
+        only_3d = key not in info2.parameters
+        label = f"`{key}`" + (" (3D only)" if only_3d else "")
+        lines.append(f"| {label} | {_cell(default)} | {doc.replace('|', chr(92) + '|')} |")
+    lines += [""]
+    facts = [
+        ("default spacing `dx`", f"{info2.dx:.6g} m in 2D, {info3.dx:.6g} m in 3D "
+                                 f"({info2.dx_rule})"),
+        ("suggested `t_end`", f"{info2.t_end:.4g} s"),
+        ("sound speed `c0`", f"{info2.c0:.4g} m/s"),
+        ("scheme settings", ", ".join(f"`{k}={v!r}`" for k, v in info2.scheme.items())
+         or "the scene's defaults"),
+    ]
+    if info2.presets:
+        facts.append(("presets", "; ".join(
+            f"`{preset}`: " + ", ".join(f"{k}={v:.6g}" for k, v in values.items())
+            for preset, values in info2.presets.items())))
+    lines += ["| | |", "|---|---|"] + [f"| {k} | {v} |" for k, v in facts] + [""]
+    lines += ["Sources:", ""] + [f"- {s}" for s in info2.sources] + [""]
+    return lines
+
+
+class CaseTable(SphinxDirective):
+    required_arguments = 1
+
+    def run(self) -> list[nodes.Node]:
+        name = self.arguments[0]
+        try:
+            lines = case_markdown(name)
+        except ValueError as err:
+            raise self.error(f"case-table: {err}") from err
+        container = nodes.container(classes=["case-table"])
+        self.state.nested_parse(StringList(lines, source=f"case-table {name}"),
+                                self.content_offset, container)
+        return [container]
+
+
+def setup(app):
+    app.add_directive("case-table", CaseTable)
+    return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
