@@ -280,6 +280,8 @@ def simulate(
     gauges=None,
     checkpoint_interval: float | None = None,
     restart: str | Path | None = None,
+    vtk: bool = False,
+    surface: bool = False,
 ) -> SimulationResult:
     """Run `scene` to `t_end` seconds on `backend` ('auto', 'reference', 'gpu').
 
@@ -289,8 +291,10 @@ def simulate(
     `sample_interval` s (default t_end/200). With `out` and `checkpoint_interval`, writes
     `checkpoint.npz` there every that many seconds of simulated time, atomically, and once
     more if the run is interrupted (Ctrl-C). `restart` (a checkpoint path; `scene` may then
-    be None) goes on from a checkpoint instead of starting the scene. Returns a
-    `SimulationResult`.
+    be None) goes on from a checkpoint instead of starting the scene. With `out`, `vtk`
+    writes a ParaView .vtu beside each snapshot and `snapshots.pvd` (twinsph.paraview), and
+    `surface` runs the backend's find_surface stage at each snapshot and stores its flags
+    (for pictures; twinsph.render). Returns a `SimulationResult`.
     """
     from .output import RunWriter
 
@@ -307,7 +311,8 @@ def simulate(
     if out is not None:
         writer = RunWriter(Path(out), sim, case=case, case_params=case_params,
                            output_interval=output_interval or max(t_end, 1e-12) / 20,
-                           checkpoint_interval=checkpoint_interval)
+                           checkpoint_interval=checkpoint_interval, vtk=vtk,
+                           surface=surface)
         recorder.writer = writer
     wall_start = time.perf_counter()
     try:

@@ -1,4 +1,5 @@
-"""Run outputs: snapshots (`snapshots/snap_NNNNN.npz`), time series and `run.json`."""
+"""Run outputs: snapshots (`snapshots/snap_NNNNN.npz`, optionally `.vtu` beside them and
+`snapshots.pvd`), time series and `run.json`."""
 
 from __future__ import annotations
 
@@ -63,11 +64,22 @@ def _jsonable(value):
     return value
 
 
+def surface_flags(backend) -> np.ndarray:
+    """Free-surface flags (N,) int8, scene order, of a backend's current state: the
+    `find_surface` stage of the backend's own package (twinsph.reference.surface,
+    twinsph.gpu.surface), run only when pictures are asked for."""
+    import importlib
+
+    module = importlib.import_module(f"twinsph.{backend.name}.surface")
+    return module.surface_of_backend(backend)
+
+
 class RunWriter:
     """Writes a run's snapshots at a fixed simulated-time interval, then its run.json."""
 
     def __init__(self, out: Path, sim, case: str | None, case_params: dict | None,
-                 output_interval: float, checkpoint_interval: float | None = None) -> None:
+                 output_interval: float, checkpoint_interval: float | None = None,
+                 vtk: bool = False, surface: bool = False) -> None:
         if not (output_interval > 0):
             raise ValueError(f"output_interval={output_interval!r} is not valid: expected > 0 s")
         self.out = out
@@ -85,6 +97,8 @@ class RunWriter:
                              "(the reference can)")
         self.checkpoint_interval = checkpoint_interval
         self.next_checkpoint = sim.t + (checkpoint_interval or np.inf)
+        self.vtk = vtk  # a .vtu beside each snapshot, and snapshots.pvd (twinsph.paraview)
+        self.surface = surface  # free-surface flags in each snapshot (for pictures)
         (out / "snapshots").mkdir(parents=True, exist_ok=True)
 
     def write_checkpoint(self, sim) -> Path | None:
@@ -112,12 +126,23 @@ class RunWriter:
         path = self.out / "snapshots" / f"snap_{index:05d}.npz"
         import io
 
+        fields = {f: getattr(particles, f) for f in SNAPSHOT_FIELDS}
+        if self.surface:
+            fields["surface"] = surface_flags(sim.backend)
         buffer = io.BytesIO()
-        np.savez_compressed(buffer, t=sim.t, step=sim.steps,
-                            **{f: getattr(particles, f) for f in SNAPSHOT_FIELDS})
+        np.savez_compressed(buffer, t=sim.t, step=sim.steps, **fields)
         atomic_write_bytes(path, buffer.getvalue())
-        self.snapshots.append({"index": index, "t": sim.t, "step": sim.steps,
-                               "file": str(path.relative_to(self.out))})
+        entry = {"index": index, "t": sim.t, "step": sim.steps,
+                 "file": str(path.relative_to(self.out))}
+        if self.vtk:
+            from .paraview import vtu_path_of, write_pvd, write_vtu
+
+            vtu = write_vtu(vtu_path_of(path), {"t": sim.t, **fields})
+            entry["vtk"] = str(vtu.relative_to(self.out))
+        self.snapshots.append(entry)
+        if self.vtk:  # rewritten each time, so that a stopped run opens in ParaView too
+            write_pvd(self.out / "snapshots.pvd",
+                      [(s["t"], self.out / s["vtk"]) for s in self.snapshots])
         return path
 
     def finish(self, sim, recorder, wall_time: float, stopped: str | None = None) -> None:
@@ -135,6 +160,8 @@ class RunWriter:
             np.savetxt(self.out / "gauges.csv", np.column_stack(list(gauge_table.values())),
                        delimiter=",", header=",".join(gauge_table), comments="")
             series["gauges"] = "gauges.csv"
+        if self.vtk:
+            series["paraview"] = "snapshots.pvd"
         bodies = recorder.body_series()
         if bodies:
             import io
