@@ -147,6 +147,13 @@ class GpuBackend:
                               advect_module.PHASES[phase], self._scalar(dt))
 
     # ------------------------------------------------------------------ the driver's view
+    def step_graph(self):
+        """A StepGraph for the driver to capture its steps into (gpu/graph.py), or None where
+        graphs are off (TWINSPH_CUDA_GRAPHS=0) or would gain nothing (large scenes)."""
+        from .graph import StepGraph, graphs_enabled
+
+        return StepGraph(self.particles) if graphs_enabled(self.particles.n) else None
+
     def clock(self, t: float):
         """The simulated-time handle the driver advances: a () float64 device array."""
         import cupy

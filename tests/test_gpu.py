@@ -384,3 +384,37 @@ def test_gpu_fault_names_the_step_it_happened_in_not_the_step_it_was_read():
     for fault in reports.values():
         assert fault.step == 1 and fault.particle == 3, str(fault)
         assert "step 1" in str(fault) and "left the domain" in str(fault)
+
+
+GRAPH_RUNS = [
+    ("dam-break-body", 2, {"dx": 0.0073, "body_position_x": 0.2}),  # walls, a body
+    ("taylor-green", 2, {"dx": 0.04}),  # periodic, shifting, laminar viscosity
+    ("water-entry", 2, {"dx": 0.011}),  # particles dropped on leaving
+    ("dam-break-body", 3, {"dx": 0.0292, "body_size": (0.12, 0.12)}),
+    ("dam-break-body", 2, {"dx": 0.0073, "body_position_x": 0.2,
+                           "integrator": "predictor-corrector"}),
+]
+
+
+@pytest.mark.parametrize("name,dim,params", GRAPH_RUNS,
+                         ids=[f"{r[0]}-{r[1]}d" + ("-pc" if "integrator" in r[2] else "")
+                              for r in GRAPH_RUNS])
+def test_cuda_graph_replays_equal_eager_steps(monkeypatch, name, dim, params):
+    """Steps replayed from a captured CUDA graph (gpu/graph.py) give the bits of the same
+    steps launched one by one, and the step count, clock and dt agree."""
+    runs = {}
+    for graphs in ("1", "0"):
+        monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
+        sim = Simulation(cases.get(name, dim, **params), backend="gpu", precision="float32")
+        sim.run(1e9, max_steps=157, progress=False)  # odd: eager steps between replays too
+        particles, bodies = sim.backend.state()
+        runs[graphs] = (sim, particles, bodies)
+    (with_graphs, p1, b1), (eager, p2, b2) = runs["1"], runs["0"]
+    assert with_graphs._step_graph.failure is None
+    assert with_graphs._step_graph.launches > 0 and eager._step_graph is False
+    assert (with_graphs.steps, with_graphs.t, with_graphs.dt) == (eager.steps, eager.t, eager.dt)
+    for field in ("x", "v", "rho", "p", "kind"):
+        assert np.array_equal(getattr(p1, field), getattr(p2, field)), field
+    for field in ("center", "velocity", "angle", "force", "torque"):
+        assert np.array_equal(getattr(b1, field), getattr(b2, field)), field
+    assert with_graphs.backend.lost == eager.backend.lost

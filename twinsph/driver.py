@@ -80,6 +80,7 @@ class Simulation:
         _validate_layout(particles, params, domain)
         self._setup(params, particles, bodies, domain, backend, precision)
         self.steps = 0
+        self._step_graph = None  # set on the first _advance (False: the backend has none)
         self._first_backend_step, self._setup_time_steps = 0, 1  # for fault step numbers
         self._clock = self.backend.clock(0.0)
         self._evaluate()
@@ -123,6 +124,7 @@ class Simulation:
                              "yet: use backend='reference'")
         sim.backend.restore(saved["backend"])
         sim.steps = int(meta["steps"])
+        sim._step_graph = None
         sim._first_backend_step, sim._setup_time_steps = sim.steps, 0
         sim.stage_times.update(meta["stage_times"])
         sim._clock = sim.backend.clock(meta["t"])
@@ -172,6 +174,34 @@ class Simulation:
         self._clock = self._clock + dt
         self.steps += 1
         self._dt = self.backend.time_step()
+
+    def _advance(self, count: int) -> None:
+        """`count` steps: replays of the backend's step graph where it has one (the GPU,
+        small scenes: gpu/graph.py), eager steps for the rest. The first call is always
+        eager, so that every kernel is compiled before a graph is captured."""
+        graph = self._step_graph
+        if graph is None:
+            make = getattr(self.backend, "step_graph", None)
+            self._step_graph = graph = (make() if make is not None else None) or False
+            for _ in range(count):
+                self.step()
+            return
+        if graph is not False and graph.graph is None and graph.failure is None:
+            graph.capture(self)
+        if graph is not False and graph.graph is not None:
+            start = time.perf_counter()
+            while count >= graph.steps:
+                if not graph.matches():  # buffer roles swapped by an odd eager step
+                    self.step()
+                    count -= 1
+                    continue
+                graph.launch()
+                self.steps += graph.steps
+                count -= graph.steps
+            self.stage_times["graph_replays"] = (self.stage_times.get("graph_replays", 0.0)
+                                                 + time.perf_counter() - start)
+        for _ in range(count):
+            self.step()
 
     def _read_clock(self) -> None:
         """Bring the clock and the step size to the host (on the GPU: one small copy)."""
@@ -227,8 +257,7 @@ class Simulation:
                 next_event = t_end
                 if recorder is not None:
                     next_event = min(next_event, recorder.next_event_time())
-                for _ in range(self._steps_to_next_read(next_event, steps_left)):
-                    self.step()
+                self._advance(self._steps_to_next_read(next_event, steps_left))
                 self._read_clock()
                 self._check()
                 if recorder is not None:
