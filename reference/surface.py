@@ -196,7 +196,7 @@ def surface_of_positions(x, kind, dx: float, h: float, kernel: str, domain,
     own cell table over `domain` = (lo, hi) [m]: for snapshots written without flags.
     dx [m] the particle spacing, h [m] the smoothing length, kernel 'wendland' or 'cubic',
     periodic the periodic axes."""
-    x = np.ascontiguousarray(x, dtype=np.float64)
+    x = np.array(x, dtype=np.float64, order="C")  # a copy: periodic axes are wrapped in it
     kind = np.ascontiguousarray(kind, dtype=np.int8)
     if x.ndim != 2 or x.shape[1] not in (2, 3) or kind.shape != (x.shape[0],):
         raise ValueError(f"x of shape {x.shape} and kind of shape {kind.shape} are not valid: "

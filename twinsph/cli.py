@@ -1,4 +1,6 @@
-"""The command line: `twinsph run CASE` runs a shipped scene, `twinsph cases` lists them.
+"""The command line: `twinsph run CASE` runs a shipped scene, `twinsph cases` lists them,
+`twinsph render OUT` draws a run's snapshots and animates them, `twinsph vtk OUT` writes
+them as ParaView files.
 
 Exit codes: 0 done; 2 bad input (argument, parameter, backend), shown as one line
 `twinsph: error: ...`; 3 the simulation stopped on a fault (`SimulationFault`); 130
@@ -141,7 +143,40 @@ def build_parser() -> argparse.ArgumentParser:
         help="go on from a checkpoint written by an earlier run of this case",
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--vtk",
+        action="store_true",
+        help="also write each snapshot as ParaView .vtu and OUT/snapshots.pvd",
+    )
+    run.add_argument(
+        "--render",
+        action="store_true",
+        help="find the free surface at each snapshot (on the run's backend), then draw the "
+        "frames and the animation as `twinsph render OUT` does",
+    )
+    _picture_options(run)
     run.set_defaults(handler=command_run)
+
+    render = commands.add_parser(
+        "render",
+        help="draw a run's snapshots and animate them",
+        description="Draw every snapshot of a run in the poster's colours (inner fluid blue, "
+        "free surface red, walls cyan, bodies pink) to OUT/frames/frame_NNNNN.png and "
+        "animate them to OUT/animation.mp4 (or .gif). Surface flags come from the snapshots "
+        "(`twinsph run --render`) or else are computed from the positions.",
+    )
+    render.add_argument("out", metavar="OUT", type=Path, help="a run's output folder")
+    _picture_options(render)
+    render.set_defaults(handler=command_render)
+
+    vtk = commands.add_parser(
+        "vtk",
+        help="write a run's snapshots as ParaView files",
+        description="Write a .vtu beside each snapshot .npz of a run and OUT/snapshots.pvd "
+        "(open that in ParaView).",
+    )
+    vtk.add_argument("out", metavar="OUT", type=Path, help="a run's output folder")
+    vtk.set_defaults(handler=command_vtk)
 
     cases = commands.add_parser(
         "cases",
@@ -154,6 +189,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cases.set_defaults(handler=command_cases)
     return parser
+
+
+def _picture_options(parser: argparse.ArgumentParser) -> None:
+    """The options of `twinsph render`, also taken by `twinsph run --render`."""
+    parser.add_argument(
+        "--color-by",
+        choices=("pressure", "speed"),
+        help="colour the fluid by this field instead of inner/surface",
+    )
+    parser.add_argument(
+        "--view",
+        choices=("auto", "slice", "perspective"),
+        default="auto",
+        help="3D scenes: the slice through the middle across z (auto) or a perspective",
+    )
+    parser.add_argument(
+        "--format",
+        dest="animation_format",
+        choices=("auto", "mp4", "gif", "none"),
+        default="auto",
+        help="animation: mp4 (imageio-ffmpeg), gif, auto (mp4, else gif) or none",
+    )
+    parser.add_argument(
+        "--fps", type=_positive_float, default=10.0, help="animation frames per second"
+    )
 
 
 # --------------------------------------------------------------------- twinsph cases
@@ -255,8 +315,13 @@ def remove_stale_outputs(out: Path) -> list[Path]:
         keep |= {out / f for f in record["series"].values()}
     except (OSError, ValueError, KeyError, TypeError):
         return []
+    keep |= {out / s["vtk"] for s in record["snapshots"] if "vtk" in s}
     candidates = sorted((out / "snapshots").glob("snap_*.npz"))
-    candidates += [out / f for f in SERIES_FILES if (out / f).exists()]
+    candidates += sorted((out / "snapshots").glob("snap_*.vtu"))
+    candidates += [out / f for f in SERIES_FILES + ("snapshots.pvd",) if (out / f).exists()]
+    # pictures of an earlier run (twinsph render writes them after the run)
+    candidates += sorted((out / "frames").glob("frame_*.png"))
+    candidates += [out / f for f in ("animation.mp4", "animation.gif") if (out / f).exists()]
     stale = [path for path in candidates if path not in keep]
     for path in stale:
         path.unlink(missing_ok=True)
@@ -354,6 +419,8 @@ def command_run(args: argparse.Namespace) -> int:
             case_params=given,
             checkpoint_interval=args.checkpoint_interval,
             restart=args.restart,
+            vtk=args.vtk,
+            surface=args.render,
         )
     except SimulationFault as fault:
         print(f"twinsph: {fault}", file=sys.stderr)
@@ -365,6 +432,39 @@ def command_run(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
     remove_stale_outputs(out)
     print(summary(result, out))
+    if args.vtk:
+        print(f"ParaView: {out / 'snapshots.pvd'}")
+    if args.render:
+        render_pictures(out, args)
+    return 0
+
+
+# --------------------------------------------------------------------- twinsph render, vtk
+def render_pictures(out: Path, args: argparse.Namespace) -> None:
+    """Draw and animate the run in `out` with the picture options in `args`; report."""
+    from .render import render_run
+
+    fmt = None if args.animation_format == "none" else args.animation_format
+    result = render_run(out, color_by=args.color_by, view=args.view, fmt=fmt, fps=args.fps)
+    source = {
+        "snapshots": "stored in the snapshots by the run's backend",
+        "positions": "computed from the snapshot positions (reference find_surface)",
+    }.get(result.surface_source, result.surface_source)
+    print(f"drew {result.count} frames in {result.frames[0].parent} (surface flags {source})")
+    if result.animation is not None:
+        print(f"animation: {result.animation}")
+
+
+def command_render(args: argparse.Namespace) -> int:
+    render_pictures(args.out, args)
+    return 0
+
+
+def command_vtk(args: argparse.Namespace) -> int:
+    from .paraview import convert_run
+
+    pvd, written = convert_run(args.out)
+    print(f"wrote {len(written)} .vtu files in {written[0].parent}; open {pvd} in ParaView")
     return 0
 
 
