@@ -14,7 +14,18 @@
 #    events, so the device's own queue is included) and on the serial reference on the
 #    same machine (median of a few steps after warm-up at 1e4 and 1e5; at 1e6 only 2 steps,
 #    each of which takes seconds), and writes $OUT/gpu_bench.json (card, date, command,
-#    git commit, ns per particle-step).
+#    git commit, ns per particle-step);
+# 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some of
+#    "ceilings scaling floor speedup stages"), into a scratch folder (TWINSPH_BENCH_DIR to
+#    keep it) packed after each one into $OUT/bench_results.tar.gz (the device returns at
+#    most 8 files), their log in
+#    $OUT/bench.log: the card's ceilings (benchmarks/ceilings.py), the GPU scaling study in
+#    2D (1e4..1e7) and 3D (1e4..5e6) (benchmarks/scaling.py), the floor table with each
+#    stage's achieved fraction (benchmarks/floor.py), the speed-up study (float32 and
+#    float64 over the reference, 1e4..1e6, benchmarks/speedup.py) and the stage benchmarks
+#    (pytest-benchmark, both backends, benchmarks/test_bench_stages.py). About 4-5 minutes
+#    on an H100 on top of the ~100 s above. TWINSPH_GIT_COMMIT names the commit where the
+#    machine has no git.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT="${OUT:-benchmarks/results/local}"
@@ -159,4 +170,56 @@ for r in rows:
           f"{r['n_particles']:>9} {r['seconds_per_step'] * 1e3:>10.3f} "
           f"{r['ns_per_particle_step']:>19.2f} {r.get('device_bytes_per_particle', 0):>10.0f}")
 PY
+
+if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
+    studies="${TWINSPH_STUDIES:-ceilings scaling floor speedup stages}"
+    # outside $OUT (the device returns at most 8 files): only the packed copy goes back
+    BENCH="${TWINSPH_BENCH_DIR:-$(mktemp -d)/bench}"
+    mkdir -p "$BENCH"
+    pack() {  # after every study, so a run cut short still returns what it finished
+        tar -czf "$OUT/bench_results.tar.gz" -C "$(dirname "$BENCH")" "$(basename "$BENCH")"
+    }
+    wants() { case " $studies " in *" $1 "*) return 0 ;; *) return 1 ;; esac; }
+    {
+        echo "studies: $studies ($(date -u +%FT%TZ))"
+        if wants ceilings; then
+            timeout 120 python -m benchmarks.ceilings --out "$BENCH/ceilings.json"
+            pack
+        fi
+        if wants scaling; then
+            references=$(ls benchmarks/results/scaling-reference-*.json 2>/dev/null)
+            timeout 200 python -m benchmarks.scaling --backend gpu --dim 2 \
+                --sizes 1e4 3e4 1e5 3e5 1e6 3e6 1e7 --min-time 0.5 \
+                --out "$BENCH/scaling-gpu-2d.json" --figure "$BENCH/scaling.png" \
+                --with $references
+            pack
+            timeout 200 python -m benchmarks.scaling --backend gpu --dim 3 \
+                --sizes 1e4 3e4 1e5 3e5 1e6 2e6 5e6 --min-time 0.5 \
+                --out "$BENCH/scaling-gpu-3d.json" --figure "$BENCH/scaling.png" \
+                --with "$BENCH/scaling-gpu-2d.json" $references
+            pack
+        fi
+        if wants floor; then
+            timeout 120 python -m benchmarks.floor --ceilings "$BENCH/ceilings.json" \
+                --measured "$BENCH"/scaling-gpu-*.json --out "$BENCH/floor.json" \
+                --markdown "$BENCH/floor.md"
+            pack
+        fi
+        if wants speedup; then
+            timeout 240 python -m benchmarks.speedup --dim 2 --sizes 1e4 3e4 1e5 3e5 1e6 \
+                --out "$BENCH/speedup-2d.json" --figure "$BENCH/speedup.png"
+            pack
+        fi
+        if wants stages; then
+            timeout 240 python -m pytest benchmarks/test_bench_stages.py --benchmark-only \
+                --benchmark-max-time=0.25 --benchmark-min-rounds=5 \
+                --benchmark-json="$BENCH/bench_stages.json" \
+                --benchmark-columns=median,iqr,rounds --benchmark-sort=name -q -p no:cacheprovider
+            pack
+        fi
+        echo "studies done ($(date -u +%FT%TZ))"
+    } 2>&1 | tee "$OUT/bench.log"
+    pack
+    tar -tzf "$OUT/bench_results.tar.gz"
+fi
 exit "$status"

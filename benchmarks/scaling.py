@@ -7,9 +7,11 @@
 2D or 3D dam break (benchmarks/scenes.py; sizes are fluid-particle targets, N counts the
 walls too), velocity Verlet, one force evaluation per step, timed by benchmarks/timing.py.
 The exponent b of t = a N^b is fitted by least squares in log-log; on the GPU only over
-the saturated sizes: those, from the largest down, where the card and not the host sets
-the pace (the host issues a step in less than half the step's time) -- the sizes below are
-the launch-bound range, reported as such. On the reference the study also times the
+the saturated sizes. Which those are comes from a fit of t = t0 + c N^b over all sizes: t0
+is the step's fixed cost (launches, the host, one thread's chain of dependent loads in a
+pass that fills only part of the card), and a size is saturated when t0 is at most
+FIXED_SHARE of its step time, it and every size above it; the sizes below are the
+launch/latency-bound range, reported as such. On the reference the study also times the
 neighbour search both ways at small N: the brute-force all-pairs finder
 (reference/table.py brute_force_pairs, O(N^2)) against the cell list (build_table then
 table_pairs, the same pairs), so the figure shows where the cell list wins.
@@ -34,8 +36,10 @@ from .scenes import dam_break, parse_size
 from .timing import build, device_bytes_in_use, time_steps
 
 FIGURE = Path(__file__).resolve().parent.parent / "docs" / "figures" / "scaling.png"
-#: The host issuing a step in less than this share of the step's device time: saturated.
-SATURATED_ENQUEUE_SHARE = 0.5
+#: A size is saturated when the step's fixed cost t0 is at most this share of its time.
+FIXED_SHARE = 0.2
+#: The host issuing a step in at least this share of the step's time: the host may bind.
+HOST_BOUND_SHARE = 0.8
 
 
 def fit_exponent(n: list[float], t: list[float]) -> dict:
@@ -46,13 +50,38 @@ def fit_exponent(n: list[float], t: list[float]) -> dict:
     return {"exponent": float(b), "prefactor": float(math.exp(log_a)), "points": len(n)}
 
 
-def saturated_rows(rows: list[dict]) -> list[dict]:
-    """The GPU rows, from the largest N down, that are not launch-bound (host issue time
-    under SATURATED_ENQUEUE_SHARE of the step); the contiguous run ending at the top."""
+def fit_fixed_cost(n: list[float], t: list[float]) -> dict:
+    """t = t0 + c N^b, t0 >= 0 and c > 0, least squares in relative error: for each b on a
+    fine grid the best (t0, c) is linear; the b of the smallest residual wins."""
+    n_arr, t_arr = np.asarray(n, float), np.asarray(t, float)
+    if len(n_arr) < 3:
+        return {"t0_s": None, "c": None, "exponent": None}
+    best = None
+    for b in np.arange(0.5, 1.5005, 0.001):
+        design = np.stack([np.ones_like(n_arr), n_arr**b], axis=1) / t_arr[:, None]
+        (t0, c), *_ = np.linalg.lstsq(design, np.ones_like(t_arr), rcond=None)
+        if t0 < 0:  # no fixed cost: the pure power law of this b
+            t0, c = 0.0, float(np.sum(n_arr**b / t_arr) / np.sum((n_arr**b / t_arr) ** 2))
+        if c <= 0:
+            continue
+        residual = float(np.sum((t0 + c * n_arr**b - t_arr) ** 2 / t_arr**2))
+        if best is None or residual < best[0]:
+            best = (residual, float(t0), float(c), float(b))
+    if best is None:
+        return {"t0_s": None, "c": None, "exponent": None}
+    return {"t0_s": best[1], "c": best[2], "exponent": best[3],
+            "rms_relative_error": math.sqrt(best[0] / len(n_arr))}
+
+
+def saturated_rows(rows: list[dict], t0: float | None) -> list[dict]:
+    """The rows, from the largest N down, whose step time the fixed cost t0 is at most
+    FIXED_SHARE of (the contiguous run ending at the largest N)."""
     ordered = sorted(rows, key=lambda r: r["n_particles"])
+    if t0 is None:
+        return ordered
     run: list[dict] = []
     for row in reversed(ordered):
-        if row["host_enqueue_s_per_step"] >= SATURATED_ENQUEUE_SHARE * row["seconds_per_step"]:
+        if t0 > FIXED_SHARE * row["seconds_per_step"]:
             break
         run.append(row)
     return list(reversed(run))
@@ -60,28 +89,34 @@ def saturated_rows(rows: list[dict]) -> list[dict]:
 
 def summarise(rows: list[dict], backend: str) -> dict:
     """The fitted exponent of the step time (and of each stage) over the range that counts."""
-    fitted = saturated_rows(rows) if backend == "gpu" else sorted(
-        rows, key=lambda r: r["n_particles"])
-    note = "all sizes"
+    ordered = sorted(rows, key=lambda r: r["n_particles"])
+    model = fit_fixed_cost([r["n_particles"] for r in ordered],
+                           [r["seconds_per_step"] for r in ordered])
+    fitted, note = ordered, "all sizes"
     if backend == "gpu":
+        fitted = saturated_rows(ordered, model["t0_s"])
+        note = (f"saturated sizes: the fixed cost t0 = {(model['t0_s'] or 0) * 1e3:.3f} ms "
+                f"(fit t = t0 + c N^b) is at most {FIXED_SHARE:.0%} of the step; below "
+                "them the step is launch/latency-bound")
         if len(fitted) < 2:
-            fitted = sorted(rows, key=lambda r: r["n_particles"])[-2:]
-            note = ("no two saturated sizes: fitted over the largest two (raise the sizes "
-                    "for a saturated range)")
-        else:
-            note = (f"saturated sizes only (host issue < {SATURATED_ENQUEUE_SHARE} of the "
-                    "step); below them the step is launch-bound")
+            fitted = ordered[-2:]
+            note = ("fewer than two saturated sizes: fitted over the largest two (add "
+                    "larger sizes for a saturated range)")
     n = [r["n_particles"] for r in fitted]
     out = {"fit": fit_exponent(n, [r["seconds_per_step"] for r in fitted]),
            "fit_range": note, "fit_from_n": min(n) if n else None,
-           "fit_to_n": max(n) if n else None, "stage_fits": {}}
+           "fit_to_n": max(n) if n else None, "fixed_cost_model": model, "stage_fits": {}}
     if backend == "gpu":
-        out["launch_bound_n"] = [r["n_particles"] for r in rows if r not in fitted]
+        out["saturated_from_n"] = out["fit_from_n"]
+        out["launch_or_latency_bound_n"] = [r["n_particles"] for r in ordered
+                                            if r["n_particles"] < out["fit_from_n"]]
+        out["host_bound_n"] = [r["n_particles"] for r in ordered
+                               if r["host_enqueue_s_per_step"]
+                               >= HOST_BOUND_SHARE * r["seconds_per_step"]]
     for stage in fitted[0]["stage_seconds_per_step"] if fitted else []:
         times = [r["stage_seconds_per_step"][stage] for r in fitted]
         if all(t > 0 for t in times):
             out["stage_fits"][stage] = fit_exponent(n, times)["exponent"]
-    ordered = sorted(rows, key=lambda r: r["n_particles"])
     out["local_exponents"] = [
         {"from_n": a["n_particles"], "to_n": b["n_particles"],
          "exponent": math.log(b["seconds_per_step"] / a["seconds_per_step"])
@@ -106,8 +141,11 @@ def time_size(target: float, dim: int, backend: str, precision: str | None,
     row["ns_per_particle_step"] = 1e9 * row["seconds_per_step"] / n
     del sim
     if backend == "gpu":
+        import gc
+
         import cupy
 
+        gc.collect()
         cupy.get_default_memory_pool().free_all_blocks()
     return row
 
@@ -214,9 +252,12 @@ def main(argv=None) -> int:
         search = args.search_sizes if args.search_sizes is not None else (
             DEFAULT_SEARCH_SIZES[args.dim])
         record["neighbour_search"] = neighbour_search_rows(search, args.dim, args.brute_max_n)
-    fit = record["summary"]["fit"]
-    print(f"fitted exponent {fit['exponent']:.3f} over N = {record['summary']['fit_from_n']}"
-          f"..{record['summary']['fit_to_n']} ({record['summary']['fit_range']})")
+    summary = record["summary"]
+    print(f"fitted exponent {summary['fit']['exponent']:.3f} over N = {summary['fit_from_n']}"
+          f"..{summary['fit_to_n']} ({summary['fit_range']})")
+    model = summary["fixed_cost_model"]
+    if model["exponent"] is not None:
+        print(f"t = t0 + c N^b: t0 = {model['t0_s'] * 1e3:.3f} ms, b = {model['exponent']:.3f}")
     precision = record["rows"][0]["precision"]
     stem = f"scaling-{args.backend}-{args.dim}d" + ("-float64" if precision == "float64" else "")
     path = write_record(record, args.out, stem)

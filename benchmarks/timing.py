@@ -5,12 +5,16 @@ times are the driver's own `stage_times`.
 
 GPU: a step only enqueues work, so a host clock around it measures the host. The step time
 is taken between two CUDA events around a batch of steps (the device's whole queue is
-inside) after warm-up, the median of a few batches. The host's own time to issue a batch
-(`host_enqueue_s_per_step`) says who sets the pace: near the step time, the host (Python
-and the launches) does and the step is launch-bound; well below it, the card does. Stage
-times come from a second, separate batch in which every stage call (and `time_step`) is
-wrapped in a pair of CUDA events, read after the device has synchronised; they are kept
-apart from the step timing because recording events costs host time.
+inside) after warm-up, the median of a few batches. The batch runs as the driver's time
+loop runs it (`Simulation._advance`: replays of a captured CUDA graph of two steps where
+the backend makes one, gpu/graph.py, small scenes; eager steps otherwise). The host's own
+time to issue a batch (`host_enqueue_s_per_step`) says whether the host could be what sets
+the pace. Stage times come from a second, separate batch of eager steps in which every
+stage call (and `time_step`) is wrapped in a pair of CUDA events, read after the device
+has synchronised; they are kept apart from the step timing because recording events costs
+host time, and a graph replay has no stages to wrap. Their sum can exceed an (eager or
+replayed) step: where the host is slower than the card, each stage's events also hold the
+card's wait for the host.
 """
 
 from __future__ import annotations
@@ -65,15 +69,30 @@ def _reference_steps(sim: Simulation, min_time: float, max_steps: int, warmup: i
                            "time_step: the rest of the step"}
 
 
+def advance(sim: Simulation, steps: int) -> None:
+    """`steps` steps as the driver's loop takes them (graph replays where there are)."""
+    run = getattr(sim, "_advance", None)
+    if run is not None:
+        run(steps)
+        return
+    for _ in range(steps):
+        sim.step()
+
+
+def uses_graphs(sim: Simulation) -> bool:
+    """Whether the steps of `sim` are replays of a captured CUDA graph."""
+    graph = getattr(sim, "_step_graph", None)
+    return bool(graph) and getattr(graph, "graph", None) is not None
+
+
 def _gpu_batch(sim: Simulation, steps: int) -> tuple[float, float]:
     """(device seconds per step between CUDA events, host seconds per step to issue)."""
     import cupy
 
     start, end = cupy.cuda.Event(), cupy.cuda.Event()
-    start.record()
+    start.record()  # on the legacy default stream, which a graph's blocking stream joins
     t0 = time.perf_counter()
-    for _ in range(steps):
-        sim.step()
+    advance(sim, steps)
     issued = time.perf_counter() - t0
     end.record()
     end.synchronize()
@@ -114,11 +133,13 @@ def gpu_stage_times(sim: Simulation, steps: int) -> dict[str, float]:
 
 
 def _gpu_steps(sim: Simulation, min_time: float, warmup: int, repeats: int) -> dict:
-    for _ in range(warmup):  # CuPy's pool, compiled kernels, the card's clocks
-        sim.step()
+    # CuPy's pool, compiled kernels, the card's clocks; the second call captures the step
+    # graph where the backend makes one (the driver's first call is eager)
+    advance(sim, warmup // 2)
+    advance(sim, warmup - warmup // 2)
     synchronize(sim)
-    probe, _ = _gpu_batch(sim, 5)
-    batch = max(5, min(500, int(min_time / repeats / max(probe, 1e-6))))
+    probe, _ = _gpu_batch(sim, 6)
+    batch = 2 * max(3, min(250, int(min_time / repeats / max(probe, 1e-6) / 2)))  # even
     samples, enqueue = [], []
     for _ in range(repeats):
         device, host = _gpu_batch(sim, batch)
@@ -128,7 +149,8 @@ def _gpu_steps(sim: Simulation, min_time: float, warmup: int, repeats: int) -> d
     sim._read_clock()
     sim._check()  # a fault in the timed steps would make the timing meaningless
     return {"seconds_per_step": statistics.median(samples), "samples_s": samples,
-            "steps_per_sample": batch, "host_enqueue_s_per_step": statistics.median(enqueue),
+            "steps_per_sample": batch, "cuda_graphs": uses_graphs(sim),
+            "host_enqueue_s_per_step": statistics.median(enqueue),
             "stage_seconds_per_step": stages,
             "stage_clock": "CUDA events around each stage call, separate batch, device "
                            "synchronised before reading"}
