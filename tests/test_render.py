@@ -107,8 +107,8 @@ def two_runs(tmp_path_factory):
     runs = {}
     for surface in (True, False):
         out = tmp_path_factory.mktemp(f"surface-{surface}")
-        twinsph.simulate(scene, backend="reference", t_end=0.1, out=out, progress=False,
-                         output_interval=0.05, surface=surface, case="dam-break")
+        twinsph.simulate(scene, backend="reference", t_end=0.04, out=out, progress=False,
+                         output_interval=0.02, surface=surface, case="dam-break")
         runs[surface] = out
     return runs
 
