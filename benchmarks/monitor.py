@@ -1,0 +1,101 @@
+"""What a stress run watches: largest density deviation, total energy, particles lost.
+
+`StabilityMonitor` is a `twinsph.gauges.Gauges` (the recorder samples it like any gauge)
+that also keeps its own rows, so a run that stops on a fault still has them.
+
+Total energy (2D: per metre of depth) of fluid and body particles,
+    E = sum_a m_a (|v_a|^2 / 2 - g . x_a + e(rho_a)),
+with the Tait fluid's specific internal energy e(rho) = int_rho0^rho p / rho'^2 drho'
+(FORMULAS.md 2; p = B [(rho/rho0)^gamma - 1] + p_background):
+    e = B / ((gamma - 1) rho0) [(rho/rho0)^(gamma-1) - 1] + (B - p_b) (1/rho - 1/rho0)
+(gamma = 1: B/rho0 ln(rho/rho0) + ...). Left out: the wall force's potential (the walls
+are still) and a body's rotational energy beyond its particles' sum. Artificial viscosity
+dissipates energy by design, so a dam break's E falls; a rise is the warning sign.
+The energy scale for the drift is the initial potential energy above the lowest fluid
+particle or the initial kinetic energy, whichever is larger.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from twinsph.gauges import Gauges, kinetic_energy, pressure_at
+from twinsph.particles import BODY, FLUID
+
+
+def internal_energy(rho: np.ndarray, params) -> np.ndarray:
+    """Specific internal energy e(rho) [J/kg] of the Tait fluid, zero at rho0."""
+    rho0, gamma, B, pb = params.rho0, params.gamma, params.B, params.p_background
+    if gamma == 1.0:
+        first = B / rho0 * np.log(rho / rho0)
+    else:
+        first = B / ((gamma - 1.0) * rho0) * ((rho / rho0) ** (gamma - 1.0) - 1.0)
+    return first + (B - pb) * (1.0 / rho - 1.0 / rho0)
+
+
+def total_energy(particles, params) -> float:
+    """E [J] of the fluid and body particles (see the module docstring)."""
+    g = np.asarray(params.gravity, float)
+    moving = (particles.kind == FLUID) | (particles.kind == BODY)
+    m, x, v = particles.m[moving], particles.x[moving], particles.v[moving]
+    e = np.zeros(len(m))
+    fluid = particles.kind[moving] == FLUID
+    e[fluid] = internal_energy(particles.rho[moving][fluid], params)
+    return float(np.sum(m * (0.5 * np.sum(v * v, axis=1) - x @ g + e)))
+
+
+def energy_scale(particles, params) -> float:
+    """max(initial potential energy above the lowest fluid particle, kinetic energy) [J]."""
+    g = math.sqrt(sum(c * c for c in params.gravity))
+    moving = (particles.kind == FLUID) | (particles.kind == BODY)
+    fluid = particles.kind == FLUID
+    y_low = particles.x[fluid, 1].min() if fluid.any() else 0.0
+    potential = float(np.sum(particles.m[moving] * g * (particles.x[moving, 1] - y_low)))
+    kinetic = float(0.5 * np.sum(particles.m[moving] * np.sum(particles.v[moving] ** 2, axis=1)))
+    return max(potential, kinetic, 1e-30)
+
+
+class StabilityMonitor(Gauges):
+    """Gauges plus max |rho/rho0 - 1| over fluid and total energy; keeps its rows."""
+
+    def __init__(self, pressure_points=None) -> None:
+        super().__init__(pressure_points=list(pressure_points or []))
+        self.rows: list[list[float]] = []
+        self.scale = math.nan
+
+    def columns(self) -> list[str]:
+        return super().columns() + ["max |rho/rho0 - 1|", "energy [J]"]
+
+    def sample(self, t, particles, params, lost) -> list:
+        fluid = particles.kind == FLUID
+        deviation = float(np.max(np.abs(particles.rho[fluid] / params.rho0 - 1.0))) \
+            if fluid.any() else 0.0
+        if not self.rows:
+            self.scale = energy_scale(particles, params)
+        row = [t, kinetic_energy(particles), lost]
+        if self.pressure_points:
+            row += list(pressure_at(self.pressure_points, particles, params))
+        row += [deviation, total_energy(particles, params)]
+        self.rows.append(row)
+        return row
+
+    def summary(self) -> dict[str, float]:
+        """t reached, largest density deviation, energy drift (end - start) and largest gain
+        over the scale, particles lost, and the last probe readings [Pa]."""
+        if not self.rows:
+            return {"t": 0.0, "max_density_deviation": math.nan, "energy_drift": math.nan,
+                    "energy_gain_max": math.nan, "lost": 0, "probes": []}
+        table = np.asarray(self.rows, float)
+        energy = table[:, -1]
+        good = np.isfinite(energy)
+        e0 = energy[0]
+        drift = (energy[good][-1] - e0) / self.scale if good.any() else math.nan
+        gain = float(np.max(energy[good] - e0) / self.scale) if good.any() else math.nan
+        n_probes = len(self.pressure_points)
+        return {"t": float(table[-1, 0]),
+                "max_density_deviation": float(np.nanmax(table[:, -2])),
+                "energy_drift": float(drift), "energy_gain_max": gain,
+                "lost": int(table[-1, 2]),
+                "probes": [float(v) for v in table[-1, 3:3 + n_probes]]}

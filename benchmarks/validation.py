@@ -1,0 +1,214 @@
+"""Validation against experiment and analytic solutions (issue 4), at three or more resolutions.
+
+    python -m benchmarks.validation CASE [--backend reference|gpu] [--precision P]
+        [--resolutions 10,15,20] [--out benchmarks/results] [--figures docs/figures]
+        [--t-end T] [--dry-run] [--plot-only]
+
+CASE is one of `benchmarks.validation_cases.CASES` (dam-break, dam-break-square, buchner,
+hydrostatic, taylor-green, water-entry) or 'all'. Writes
+benchmarks/results/validation-<case>-<backend>-<precision>.{md,csv,json} (the table, one row
+per resolution, and the observed order of convergence of each error) and
+docs/figures/validation-<case>.png (simulation against the data at every resolution).
+The scheme's parameters are those of the case, the same at every resolution. --dry-run
+prints the runs and their estimated cost; --plot-only redraws the figure and the table from
+the JSON of an earlier run. The default resolutions are small on the reference (CPU) and
+larger on the GPU (`ValidationCase.resolutions`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import datetime as _dt
+import json
+import math
+import sys
+from pathlib import Path
+
+from benchmarks import validation_cases
+from benchmarks.cost import estimate_run
+from benchmarks.errors import observed_orders
+from benchmarks.plots import plot_validation
+from benchmarks.runner import RunRecord, default_precision, run_validation
+from twinsph.output import git_commit
+
+ROOT = Path(__file__).resolve().parent.parent
+ORDER_KEYS = ("Z", "Z-1", "eta", "error", "error at t_end", "relative error",
+              "mean relative error")
+
+
+def parse_resolutions(text: str | None, default) -> list[int]:
+    if text is None:
+        return list(default)
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"--resolutions={text!r} is not valid: expected integers "
+                         "separated by commas, e.g. 10,15,20") from None
+    if not values or any(v < 4 for v in values):
+        raise ValueError(f"--resolutions={text!r} is not valid: expected integers >= 4")
+    return sorted(values)
+
+
+def has_order(metric: str) -> bool:
+    return metric.rsplit(": ", 1)[-1] in ORDER_KEYS
+
+
+def metric_groups(records) -> dict[str, list[str]]:
+    """{series vs data: [its metric keys]} in first-seen order."""
+    groups: dict[str, list[str]] = {}
+    for rec in records:
+        for key in rec.metrics:
+            group, _, name = key.rpartition(": ")
+            groups.setdefault(group or "run", [])
+            if key not in groups[group or "run"]:
+                groups[group or "run"].append(key)
+    return groups
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else f"{value:.4g}"
+    return str(value)
+
+
+def write_tables(vcase, records, stem: Path, command: str) -> None:
+    """The markdown table (one per series and data set), a CSV and the JSON of all runs."""
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    first = records[0]
+    lines = [
+        f"# Validation: {vcase.name} ({first.backend}, {first.precision})",
+        "",
+        f"Command: `{command}`  ",
+        f"Date: {_dt.date.today().isoformat()}; git commit {git_commit()}; device: "
+        f"{first.device or first.backend}.  ",
+        f"Scheme: the `{vcase.case}` case's defaults"
+        + (f" with {vcase.scheme}" if vcase.scheme else "")
+        + f", case parameters {vcase.case_params}; the same at every resolution.  ",
+        f"Simulated time: {first.t_end:.4g} s. Resolution = {vcase.length_label}/dx "
+        f"({vcase.length_label} = {vcase.length} m). Wall time: the time loop "
+        "(set-up and compilation excluded).",
+        "",
+    ]
+    if first.backend == "reference":
+        lines += ["Reference backend (serial Numba on the CPU), coarse resolutions: "
+                  "these show the measure and its trend, not the targets' resolution.", ""]
+    lines += ["| resolution | dx [m] | particles | steps | wall [s] | status |",
+              "|---|---|---|---|---|---|"]
+    for r in records:
+        status = "ok" if r.fault is None else f"stopped: {r.fault}"
+        lines.append(f"| {r.resolution} | {r.dx:.4g} | {r.particles} | {r.steps} | "
+                     f"{r.wall_time:.3g} | {status} |")
+    for group, keys in metric_groups(records).items():
+        names = [k.rpartition(": ")[2] for k in keys]
+        lines += ["", f"**{group}**", "", "| resolution | " + " | ".join(names) + " |",
+                  "|---" * (len(names) + 1) + "|"]
+        for r in records:
+            lines.append(f"| {r.resolution} | "
+                         + " | ".join(_fmt(r.metrics.get(k, math.nan)) for k in keys) + " |")
+        ordered = [k for k in keys if has_order(k)]
+        if ordered and len(records) > 1:
+            lines.append("")
+            for k in ordered:
+                dx = [r.dx for r in records if r.metrics]
+                orders = observed_orders(dx, [r.metrics.get(k, math.nan)
+                                              for r in records if r.metrics])
+                pair = ", ".join(_fmt(p) for p in orders["pairwise"])
+                lines.append(f"Observed order of `{k.rpartition(': ')[2]}`: "
+                             f"{pair} (successive pairs); fit {_fmt(orders['fit'])}.  ")
+    data_notes = sorted({(ref.label, ref.data, ref.scored) for ref in vcase.references})
+    if data_notes:
+        lines += ["", "Data (twinsph/data):"]
+        lines += [f"- {label}: `{data}.csv`" + ("" if scored else " (plotted, not scored)")
+                  for label, data, scored in data_notes]
+    stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    keys = [k for group in metric_groups(records).values() for k in group]
+    with stem.with_suffix(".csv").open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["resolution", "dx", "particles", "steps", "wall_time", "fault", *keys])
+        for r in records:
+            writer.writerow([r.resolution, r.dx, r.particles, r.steps, r.wall_time,
+                             r.fault or "", *(r.metrics.get(k, math.nan) for k in keys)])
+    stem.with_suffix(".json").write_text(json.dumps(
+        {"case": vcase.name, "command": command, "date": _dt.date.today().isoformat(),
+         "commit": git_commit(), "runs": [r.to_json() for r in records]}, indent=1))
+
+
+def figure_title(vcase, records) -> str:
+    r = records[0]
+    where = "reference backend (CPU), coarse" if r.backend == "reference" else \
+        f"GPU ({r.device}), {r.precision}"
+    return (f"{vcase.name}: simulation at {vcase.length_label}/dx = "
+            f"{', '.join(str(x.resolution) for x in records)} against data; {where}")
+
+
+def run_case(name, args, command) -> list[RunRecord]:
+    vcase = validation_cases.get(name)
+    precision = args.precision or default_precision(args.backend)
+    resolutions = parse_resolutions(args.resolutions, vcase.resolutions[args.backend])
+    t_end = args.t_end or vcase.t_end
+    stem = Path(args.out) / f"validation-{vcase.name}-{args.backend}-{precision}"
+    figure = Path(args.figures) / f"validation-{vcase.name}.png"
+    if args.plot_only:
+        saved = json.loads(stem.with_suffix(".json").read_text())
+        records = [RunRecord.from_json(r) for r in saved["runs"]]
+        write_tables(vcase, records, stem, saved["command"])
+        plot_validation(vcase, records, figure, figure_title(vcase, records))
+        print(f"{vcase.name}: redrew {figure} and {stem}.md from {stem}.json")
+        return records
+    if args.dry_run:
+        total = 0.0
+        for res in resolutions:
+            est = estimate_run(vcase.scene(res), t_end, args.backend, precision,
+                               samples=vcase.sample_count)
+            total += est.seconds
+            print(f"{vcase.name} {vcase.length_label}/dx={res}: {est.particles} particles, "
+                  f"~{est.steps} steps, ~{est.seconds:.0f} s on {args.backend} {precision}")
+        print(f"{vcase.name}: ~{total:.0f} s in all")
+        return []
+    records = []
+    for res in resolutions:
+        rec = run_validation(vcase, res, args.backend, precision, t_end=t_end,
+                             progress=args.progress)
+        records.append(rec)
+        main = rec.metrics.get(vcase.primary, math.nan)
+        status = "ok" if rec.fault is None else f"STOPPED: {rec.fault}"
+        print(f"{vcase.name} {vcase.length_label}/dx={res}: {rec.particles} particles, "
+              f"{rec.steps} steps, {rec.wall_time:.1f} s (estimated {rec.estimate_s:.0f} s); "
+              f"{vcase.primary} = {_fmt(main)}; {status}", flush=True)
+    write_tables(vcase, records, stem, command)
+    plot_validation(vcase, records, figure, figure_title(vcase, records))
+    print(f"wrote {stem}.md/.csv/.json and {figure}")
+    return records
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.validation",
+                                     description=__doc__.split("\n\n")[0])
+    parser.add_argument("case", choices=[*validation_cases.CASES, "all"])
+    parser.add_argument("--backend", choices=("reference", "gpu"), default="reference")
+    parser.add_argument("--precision", choices=("float32", "float64"))
+    parser.add_argument("--resolutions", help="comma-separated spacings across the case's "
+                        "length scale (default: the case's, per backend)")
+    parser.add_argument("--t-end", type=float, help="simulated time [s] (default: the case's)")
+    parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
+    parser.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
+    parser.add_argument("--dry-run", action="store_true", help="print the runs and their cost")
+    parser.add_argument("--plot-only", action="store_true", help="redraw from the saved JSON")
+    parser.add_argument("--progress", action="store_true")
+    args = parser.parse_args(argv)
+    if args.backend == "reference" and args.precision == "float32":
+        parser.error("--precision float32 is not valid with --backend reference (float64 only)")
+    command = "python -m benchmarks.validation " + " ".join(argv if argv is not None
+                                                            else sys.argv[1:])
+    names = list(validation_cases.CASES) if args.case == "all" else [args.case]
+    try:
+        for name in names:
+            run_case(name, args, command)
+    except ValueError as error:
+        parser.error(str(error))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

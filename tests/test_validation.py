@@ -1,0 +1,114 @@
+"""The validation's error measures, its data scaling and its command, on small inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from benchmarks import errors, validation, validation_cases
+from benchmarks.runner import run_validation
+
+G = 9.81
+
+
+def test_front_error_is_mean_relative_error_at_the_data_times():
+    t_sim = np.array([0.0, 1.0, 2.0])
+    z_sim = np.array([1.0, 2.0, 3.0])  # Z = 1 + T
+    t_data = np.array([0.5, 1.5])
+    z_data = np.array([1.25, 2.75])  # sim there: 1.5, 2.5
+    out = errors.front_error(t_sim, z_sim, t_data, z_data)
+    assert out["Z"] == pytest.approx(np.mean([0.25 / 1.25, 0.25 / 2.75]))
+    assert out["Z-1"] == pytest.approx(np.mean([0.25 / 0.25, 0.25 / 1.75]))
+    assert out["points"] == 2
+
+
+def test_data_times_outside_the_run_are_left_out_not_extrapolated():
+    out = errors.front_error([0.0, 1.0], [1.0, 2.0], [0.5, 3.0], [1.5, 9.0])
+    assert out["points"] == 1 and out["Z"] == 0.0
+
+
+def test_curve_error_divides_by_the_largest_measured_value_and_reports_peaks():
+    t = np.linspace(0.0, 2.0, 201)
+    sim = np.sin(np.pi * t / 2.0)  # peak 1 at t = 1
+    t_data = np.array([0.0, 0.5, 1.2, 1.8])
+    y_data = np.sin(np.pi * t_data / 2.0) * 2.0  # twice the simulation
+    out = errors.curve_error(t, sim, t_data, y_data)
+    expected = np.mean(np.abs(y_data / 2.0)) / np.max(np.abs(y_data))
+    assert out["error"] == pytest.approx(expected, rel=1e-6)
+    assert out["peak_sim"] == pytest.approx(1.0) and out["peak_time_sim"] == pytest.approx(1.0)
+    assert out["peak_time_data"] == 1.2
+
+
+def test_hydrostatic_error_is_the_worst_probe_over_rho0_g_h():
+    assert errors.hydrostatic_error([9.0, 5.5], [10.0, 5.0], 20.0) == pytest.approx(0.05)
+    assert math.isnan(errors.hydrostatic_error([np.nan, 5.0], [10.0, 5.0], 20.0))
+
+
+def test_observed_order_of_a_second_order_error():
+    dx = np.array([0.1, 0.05, 0.025])
+    out = errors.observed_orders(dx, 3.0 * dx**2)
+    assert out["pairwise"] == pytest.approx([2.0, 2.0]) and out["fit"] == pytest.approx(2.0)
+
+
+def test_pareto_front_keeps_only_runs_nothing_beats():
+    cost = [1.0, 2.0, 3.0, 4.0, 5.0]
+    err = [0.5, 0.6, 0.2, np.nan, 0.1]
+    assert errors.pareto_front(cost, err).tolist() == [0, 2, 4]
+
+
+def test_every_scored_data_set_loads_and_uses_its_own_time_scaling():
+    for vcase in validation_cases.CASES.values():
+        for ref in vcase.references:
+            t, y = ref.points()
+            assert len(t) >= 5 and np.all(np.isfinite(t)), ref.data
+    # the n^2 = 2 front: T = n t sqrt(g/a) = t sqrt(2 g/a); the square column: t sqrt(g/a)
+    dam = validation_cases.get("dam-break")
+    square = validation_cases.get("dam-break-square")
+    assert dam.n_squared == 2.0 and square.n_squared == 1.0
+    # scored front points stop before the far wall (Z < L/a = 4)
+    table = next(r for r in dam.references if r.data.endswith("front_table"))
+    assert table.points()[1].max() < 4.0
+
+
+def test_dam_break_front_series_starts_at_z_one_and_uses_t_sqrt_2g_over_a():
+    vcase = validation_cases.get("dam-break")
+    rec = run_validation(vcase, 6, t_end=0.02)
+    front = rec.series["front"]
+    assert front.y[0] == pytest.approx(1.0)
+    assert front.t[-1] == pytest.approx(rec.t * math.sqrt(2.0 * G / vcase.length))
+    assert rec.fault is None and rec.steps > 0
+
+
+def test_taylor_green_validation_run_scores_its_decay_rate():
+    rec = run_validation(validation_cases.get("taylor-green"), 12, t_end=0.3)
+    rate = rec.metrics["decay rate: simulated [1/s]"]
+    assert rec.metrics["decay rate: exact [1/s]"] == pytest.approx(8 * math.pi**2 / 100)
+    assert 0.0 < rate < 10.0  # decays, at a finite rate
+    assert rec.metrics["decay rate: relative error"] == pytest.approx(
+        abs(rate / (8 * math.pi**2 / 100) - 1.0))
+
+
+def test_validation_command_writes_table_csv_json_and_figure(tmp_path):
+    out, figures = tmp_path / "results", tmp_path / "figures"
+    validation.main(["taylor-green", "--resolutions", "12,14,16", "--t-end", "0.1",
+                     "--out", str(out), "--figures", str(figures)])
+    stem = out / "validation-taylor-green-reference-float64"
+    table = stem.with_suffix(".md").read_text()
+    assert "Observed order" in table and "| 16 |" in table
+    assert stem.with_suffix(".csv").read_text().count("\n") == 4
+    assert (figures / "validation-taylor-green.png").stat().st_size > 10_000
+    validation.main(["taylor-green", "--plot-only", "--out", str(out), "--figures",
+                     str(figures)])  # redraws from the JSON
+
+
+def test_validation_dry_run_estimates_without_running(capsys):
+    validation.main(["hydrostatic", "--dry-run", "--backend", "gpu"])
+    text = capsys.readouterr().out
+    assert "particles" in text and "s in all" in text
+
+
+def test_bad_resolutions_name_the_option():
+    with pytest.raises(ValueError, match="--resolutions='1,x'"):
+        validation.parse_resolutions("1,x", (10,))
