@@ -47,12 +47,16 @@ def plot_scaling(records: list[dict], path: str | Path) -> Path:
     for record in records:
         rows = sorted(record["rows"], key=lambda r: r["n_particles"])
         n = np.array([r["n_particles"] for r in rows], float)
-        t = np.array([r["seconds_per_step"] for r in rows])
+        # the reference on its CPU time where it was measured (a shared machine's wall
+        # clock also holds other work); the GPU on CUDA events
+        cpu = all("cpu_seconds_per_step" in r for r in rows)
+        t = np.array([r["cpu_seconds_per_step" if cpu else "seconds_per_step"] for r in rows])
         precision = rows[0]["precision"]
-        fit = record.get("summary", {}).get("fit", {})
+        summary = record.get("summary", {})
+        fit = (summary.get("fit_cpu_time") if cpu else None) or summary.get("fit", {})
         exponent = fit.get("exponent")
         label = (f"step, {record['backend']} {record['dim']}D {precision} "
-                 f"({_machine(record)})")
+                 f"({_machine(record)}{', CPU time' if cpu else ''})")
         if exponent is not None:
             label += f": N^{exponent:.2f}"
             if record["backend"] == "gpu":

@@ -104,6 +104,8 @@ def summarise(rows: list[dict], backend: str) -> dict:
                     "larger sizes for a saturated range)")
     n = [r["n_particles"] for r in fitted]
     out = {"fit": fit_exponent(n, [r["seconds_per_step"] for r in fitted]),
+           "fit_cpu_time": (fit_exponent(n, [r["cpu_seconds_per_step"] for r in fitted])
+                            if all("cpu_seconds_per_step" in r for r in fitted) else None),
            "fit_range": note, "fit_from_n": min(n) if n else None,
            "fit_to_n": max(n) if n else None, "fixed_cost_model": model, "stage_fits": {}}
     if backend == "gpu":
@@ -243,8 +245,10 @@ def main(argv=None) -> int:
         record["rows"].append(row)
         stages = ", ".join(f"{k} {v * 1e3:.3g}" for k, v in
                            row["stage_seconds_per_step"].items() if v > 0)
+        cpu = row.get("cpu_seconds_per_step")
         print(f"  N={row['n_particles']:>9d}: {row['seconds_per_step'] * 1e3:10.3f} ms/step "
               f"{row['ns_per_particle_step']:9.2f} ns/particle-step (ms: {stages})"
+              + (f" CPU time {cpu * 1e3:.3f} ms" if cpu is not None else "")
               + (f" host issue {row['host_enqueue_s_per_step'] * 1e3:.3f} ms"
                  if "host_enqueue_s_per_step" in row else ""), flush=True)
     record["summary"] = summarise(record["rows"], args.backend)
@@ -255,6 +259,8 @@ def main(argv=None) -> int:
     summary = record["summary"]
     print(f"fitted exponent {summary['fit']['exponent']:.3f} over N = {summary['fit_from_n']}"
           f"..{summary['fit_to_n']} ({summary['fit_range']})")
+    if summary["fit_cpu_time"]:
+        print(f"on the process's CPU time: {summary['fit_cpu_time']['exponent']:.3f}")
     model = summary["fixed_cost_model"]
     if model["exponent"] is not None:
         print(f"t = t0 + c N^b: t0 = {model['t0_s'] * 1e3:.3f} ms, b = {model['exponent']:.3f}")

@@ -56,14 +56,19 @@ def _reference_steps(sim: Simulation, min_time: float, max_steps: int, warmup: i
         sim.step()
     before = dict(sim.stage_times)
     per_step: list[float] = []
+    cpu_per_step: list[float] = []
     while len(per_step) < 2 or (sum(per_step) < min_time and len(per_step) < max_steps):
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         sim.step()
         per_step.append(time.perf_counter() - start)
+        cpu_per_step.append(time.process_time() - cpu_start)
     steps = len(per_step)
     stages = {k: (sim.stage_times[k] - before[k]) / steps for k in STAGES}
     stages["time_step"] = max(0.0, statistics.mean(per_step) - sum(stages.values()))
+    # the process's CPU time too: on a machine shared with other work the wall clock also
+    # holds the time the scheduler gave to others (one thread: CPU time ~ wall time alone)
     return {"seconds_per_step": statistics.median(per_step), "samples_s": per_step,
+            "cpu_seconds_per_step": statistics.median(cpu_per_step),
             "steps_per_sample": 1, "stage_seconds_per_step": stages,
             "stage_clock": "host perf_counter around each stage (driver stage_times); "
                            "time_step: the rest of the step"}
