@@ -13,7 +13,7 @@
 #define SQRT2 1.4142135623730951
 
 // True iff every eigenvalue of the symmetric matrix b exceeds c (leading minors of b - c I).
-__device__ __forceinline__ bool eigenvalues_above(const REAL b[DIM][DIM], REAL c) {
+__device__ __forceinline__ bool eigenvalues_above(REAL b[DIM][DIM], REAL c) {
     REAL m00 = b[0][0] - c;
     if (!(m00 > R(0.0))) return false;
     REAL m11 = b[1][1] - c;
@@ -31,7 +31,7 @@ __device__ __forceinline__ bool eigenvalues_above(const REAL b[DIM][DIM], REAL c
 }
 
 // out = adj(b) g (adj(b) = det(b) b^-1) for a symmetric matrix b.
-__device__ __forceinline__ void adjugate_times(const REAL b[DIM][DIM], const REAL g[DIM],
+__device__ __forceinline__ void adjugate_times(REAL b[DIM][DIM], const REAL g[DIM],
                                                REAL out[DIM]) {
 #if DIM == 2
     out[0] = b[1][1] * g[0] - b[0][1] * g[1];
