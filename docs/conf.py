@@ -34,7 +34,6 @@ extensions = [
     "sphinx.ext.mathjax",
     "sphinx.ext.doctest",
     "sphinx_design",
-    "sphinxarg.ext",
     "matplotlib.sphinxext.plot_directive",
     "cudaobject",
     "casetable",

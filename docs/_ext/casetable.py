@@ -1,4 +1,4 @@
-"""Sphinx directive `case-table`: a shipped case's parameters, read from `twinsph.cases` at
+"""Sphinx directives `case-table`, `parameter-table` and `cli-help`: a shipped case's parameters, read from `twinsph.cases` at
 build time (so the page lists what `cases.info` says today, never a copy).
 
     ```{case-table} dam-break
@@ -63,6 +63,55 @@ class CaseTable(SphinxDirective):
         return [container]
 
 
+class ParameterTable(SphinxDirective):
+    """```{parameter-table}```: every scheme parameter of `twinsph.scene.PARAMETER_DOCS`."""
+
+    def run(self) -> list[nodes.Node]:
+        from twinsph.scene import PARAMETER_DOCS
+
+        lines = ["| parameter | meaning and default |", "|---|---|"]
+        lines += [f"| `{k}` | {v.replace('|', chr(92) + '|')} |" for k, v in PARAMETER_DOCS.items()]
+        container = nodes.container(classes=["parameter-table"])
+        self.state.nested_parse(StringList(lines, source="parameter-table"),
+                                self.content_offset, container)
+        return [container]
+
+
+class CliHelp(SphinxDirective):
+    """```{cli-help} [SUBCOMMAND]```: the `--help` text of `twinsph` (or of a subcommand),
+    formatted by its own argparse parser (`twinsph.cli.build_parser`) at build time."""
+
+    optional_arguments = 1
+
+    def run(self) -> list[nodes.Node]:
+        import argparse
+        import os
+
+        from twinsph.cli import build_parser
+
+        parser = build_parser()
+        if self.arguments:
+            subparsers = next(a for a in parser._actions
+                              if isinstance(a, argparse._SubParsersAction))
+            if self.arguments[0] not in subparsers.choices:
+                raise self.error(f"cli-help: no subcommand {self.arguments[0]!r}")
+            parser = subparsers.choices[self.arguments[0]]
+        columns = os.environ.get("COLUMNS")
+        os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal; fix it for the page
+        try:
+            text = parser.format_help()
+        finally:
+            if columns is None:
+                os.environ.pop("COLUMNS")
+            else:
+                os.environ["COLUMNS"] = columns
+        block = nodes.literal_block(text, text)
+        block["language"] = "text"
+        return [block]
+
+
 def setup(app):
     app.add_directive("case-table", CaseTable)
+    app.add_directive("parameter-table", ParameterTable)
+    app.add_directive("cli-help", CliHelp)
     return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
