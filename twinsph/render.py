@@ -5,8 +5,8 @@ particles pink; or, with `color_by`, fluid coloured by pressure or speed on one 
 scale for the whole run. The title gives the case, the dimension and the simulated time.
 2D scenes are drawn in the x-y plane with markers one particle spacing across. 3D scenes
 are drawn as the slice through the middle of the scene across z (a slab 1.5 dx thick, the
-x-y plane seen from +z), or as a perspective view of the fluid and bodies with the walls
-faint (`view='perspective'`).
+x-y plane seen from +z), or as a perspective view with y up, the walls faint and drawn
+behind the fluid and bodies (`view='perspective'`).
 
 Surface flags come from the snapshots when the run stored them (`twinsph run --render`
 runs its backend's find_surface stage at each snapshot); otherwise they are computed here
@@ -124,6 +124,13 @@ def marker_area(ax, fig, dx: float) -> float:
     return max(0.5, points) ** 2
 
 
+def perspective_marker_area(fig, limits: np.ndarray, dx: float) -> float:
+    """Marker area [pt^2] of a perspective view: dx as a share of the scene's largest extent,
+    of about 0.7 of the figure's width (matplotlib 3D axes fill about that)."""
+    share = dx / float((limits[1] - limits[0]).max())
+    return max(0.5, share * 0.7 * fig.get_figwidth() * 72.0) ** 2
+
+
 def figure_size(limits: np.ndarray, perspective: bool = False,
                 colour_bar: bool = False) -> tuple[float, float]:
     """Figure size [in] that fits the x-y extent of `limits` into about 8 x 6 inches, with
@@ -168,13 +175,17 @@ def draw_snapshot(snapshot: dict, record: dict, surface: np.ndarray, limits: np.
     fig = Figure(figsize=size or figure_size(limits, perspective, color_by is not None),
                  dpi=dpi)
     FigureCanvasAgg(fig)
+    # the perspective draws the scene's (x, z, y) as matplotlib's (X, Y, Z): y stays up
+    drawn_axes = (0, 2, 1) if perspective else (0, 1)
     if perspective:
         ax = fig.add_subplot(projection="3d", proj_type="persp")
-        ax.set_box_aspect(tuple(limits[1] - limits[0]))
-        ax.view_init(elev=22, azim=-62, vertical_axis="y")
+        ax.set_box_aspect(tuple(limits[1, list(drawn_axes)] - limits[0, list(drawn_axes)]),
+                          zoom=1.2)
+        ax.view_init(elev=24, azim=-58)
+        ax.computed_zorder = False  # the faint walls behind everything, in drawing order
         ax.set_axis_off()
-        for axis, (lo, hi) in zip("xyz", limits.T, strict=True):
-            getattr(ax, f"set_{axis}lim")(lo, hi)
+        for name, k in zip("xyz", drawn_axes, strict=True):
+            getattr(ax, f"set_{name}lim")(limits[0, k], limits[1, k])
     else:
         ax = fig.add_subplot()
         ax.set_aspect("equal")
@@ -187,14 +198,15 @@ def draw_snapshot(snapshot: dict, record: dict, surface: np.ndarray, limits: np.
     def scatter(mask, colour, alpha=1.0, values=None):
         if not mask.any():
             return None
-        coords = [x[mask, k] for k in range(3 if perspective else 2)]
+        coords = [x[mask, k] for k in drawn_axes]
+        shade = {"depthshade": False} if perspective else {}
         if values is None:
             drawn.append(ax.scatter(*coords, s=4.0, c=list(colour[mask]), linewidths=0,
-                                    alpha=alpha))
+                                    alpha=alpha, **shade))
         else:
             drawn.append(ax.scatter(*coords, s=4.0, c=values[mask],
                                     cmap=COLOR_BY[color_by][1], vmin=value_range[0],
-                                    vmax=value_range[1], linewidths=0))
+                                    vmax=value_range[1], linewidths=0, **shade))
         return drawn[-1]
 
     scatter(shown & (kind == WALL), colours, alpha=0.15 if perspective else 1.0)
@@ -215,10 +227,9 @@ def draw_snapshot(snapshot: dict, record: dict, surface: np.ndarray, limits: np.
     ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.8)
     ax.set_title(title)
     fig.tight_layout()
-    if not perspective:
-        area = marker_area(ax, fig, dx)
-        for collection in drawn:
-            collection.set_sizes([area])
+    area = perspective_marker_area(fig, limits, dx) if perspective else marker_area(ax, fig, dx)
+    for collection in drawn:
+        collection.set_sizes([area])
     return fig
 
 
