@@ -1,11 +1,13 @@
-"""Sphinx directives `case-table`, `parameter-table` and `cli-help`: a shipped case's parameters, read from `twinsph.cases` at
-build time (so the page lists what `cases.info` says today, never a copy).
+"""Sphinx directives that read their tables from twinsph at build time, never a copy:
 
     ```{case-table} dam-break
     ```
 
-shows the summary, the parameters with their 2D defaults and docs (3D-only ones marked),
-the presets, the default spacing rule, t_end, c0, the scheme settings and the sources.
+shows a shipped case (`twinsph.cases.info`): the summary, the parameters with their 2D
+defaults and docs (3D-only ones marked), the presets, the default spacing rule, t_end, c0,
+the scheme settings and the sources. ```{parameter-table}``` lists every scheme parameter
+(`twinsph.scene.PARAMETER_DOCS`); ```{cli-help} run``` shows `twinsph run --help` as the
+parser formats it.
 """
 
 from __future__ import annotations

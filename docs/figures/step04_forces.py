@@ -7,9 +7,9 @@ python docs/figures/step04_forces.py   (writes step04_forces.png)
 import math
 
 import matplotlib.pyplot as plt
-from matplotlib.colors import LogNorm
 import numpy as np
 from figure_common import finish
+from matplotlib.colors import LogNorm
 
 from twinsph import Simulation, cases
 from twinsph.particles import FLUID
