@@ -59,6 +59,9 @@ def plot_scaling(records: list[dict], path: str | Path) -> Path:
                  f"({_machine(record)}{', CPU time' if cpu else ''})")
         if exponent is not None:
             label += f": N^{exponent:.2f}"
+            fluid = summary.get("fit_fluid", {}).get("exponent")
+            if fluid is not None:
+                label += f" (N_fluid^{fluid:.2f})"
             if record["backend"] == "gpu":
                 label += f" from N={record['summary']['fit_from_n']:.2g}"
         marker = "o" if record["backend"] == "gpu" else "s"

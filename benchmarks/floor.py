@@ -325,6 +325,10 @@ def main(argv=None) -> int:
     parser.add_argument("--markdown", default=None, help="also write the tables here")
     parser.add_argument("--commit", default=None)
     args = parser.parse_args(argv)
+    for path in [args.ceilings, *args.measured]:
+        if path and not Path(path).is_file():
+            parser.error(f"{path!r} is not a file: expected a JSON of benchmarks/ceilings.py "
+                         "(--ceilings) or benchmarks/scaling.py (--measured)")
     ceilings = json.loads(Path(args.ceilings).read_text()) if args.ceilings else None
     measured = [json.loads(Path(p).read_text()) for p in args.measured]
     record = run_record("floor", args.commit, with_card=False)

@@ -199,9 +199,12 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
                 --with "$BENCH/scaling-gpu-2d.json" $references
             pack
         fi
-        if wants floor; then
-            timeout 120 python -m benchmarks.floor --ceilings "$BENCH/ceilings.json" \
-                --measured "$BENCH"/scaling-gpu-*.json --out "$BENCH/floor.json" \
+        if wants floor; then  # the fractions need the ceilings and the GPU scaling rows
+            inputs=""
+            [ -f "$BENCH/ceilings.json" ] && inputs="--ceilings $BENCH/ceilings.json"
+            measured=$(ls "$BENCH"/scaling-gpu-*.json 2>/dev/null)
+            [ -n "$measured" ] && inputs="$inputs --measured $measured"
+            timeout 120 python -m benchmarks.floor $inputs --out "$BENCH/floor.json" \
                 --markdown "$BENCH/floor.md"
             pack
         fi

@@ -106,6 +106,10 @@ def summarise(rows: list[dict], backend: str) -> dict:
     out = {"fit": fit_exponent(n, [r["seconds_per_step"] for r in fitted]),
            "fit_cpu_time": (fit_exponent(n, [r["cpu_seconds_per_step"] for r in fitted])
                             if all("cpu_seconds_per_step" in r for r in fitted) else None),
+           # against the fluid count: the pair loops run over fluid particles, and the
+           # tank's walls are most of N at small sizes (6 of 7 particles at 1e3 in 3D)
+           "fit_fluid": fit_exponent([r["n_fluid"] for r in fitted], [
+               r.get("cpu_seconds_per_step", r["seconds_per_step"]) for r in fitted]),
            "fit_range": note, "fit_from_n": min(n) if n else None,
            "fit_to_n": max(n) if n else None, "fixed_cost_model": model, "stage_fits": {}}
     if backend == "gpu":
@@ -261,6 +265,7 @@ def main(argv=None) -> int:
           f"..{summary['fit_to_n']} ({summary['fit_range']})")
     if summary["fit_cpu_time"]:
         print(f"on the process's CPU time: {summary['fit_cpu_time']['exponent']:.3f}")
+    print(f"against the fluid particles: {summary['fit_fluid']['exponent']:.3f}")
     model = summary["fixed_cost_model"]
     if model["exponent"] is not None:
         print(f"t = t0 + c N^b: t0 = {model['t0_s'] * 1e3:.3f} ms, b = {model['exponent']:.3f}")

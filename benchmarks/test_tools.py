@@ -1,0 +1,94 @@
+"""Checks of the benchmark tools themselves (not benchmarks; CPU, seconds):
+
+    python -m pytest benchmarks/test_tools.py
+
+The fits must recover known exponents and fixed costs, the saturated range must start
+where the fixed cost stops mattering, the floor's neighbour counts must agree with the
+brute-force pair finder, and its traffic must follow the device state's row sizes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from twinsph.geometry import build_particles, default_domain
+from twinsph.grid import make_grid, n_cells
+from twinsph.particles import FLUID, LOST, WALL
+from twinsph.reference.table import brute_force_pairs, build_table
+
+from .floor import count_neighbours, field_bytes, floor_rows, kernel_traffic, scene_counts
+from .scaling import fit_exponent, fit_fixed_cost, saturated_rows
+from .scenes import dam_break
+from .speedup import speedups
+
+SIZES = [1e4, 3e4, 1e5, 3e5, 1e6, 3e6, 1e7]
+
+
+def test_fit_exponent_recovers_a_power_law():
+    t = [2e-9 * n**1.07 for n in SIZES]
+    assert fit_exponent(SIZES, t)["exponent"] == pytest.approx(1.07, abs=1e-9)
+
+
+def test_fixed_cost_fit_recovers_launch_time_and_exponent():
+    t = [2.5e-4 + 1.3e-9 * n**1.02 for n in SIZES]
+    model = fit_fixed_cost(SIZES, t)
+    assert model["t0_s"] == pytest.approx(2.5e-4, rel=1e-3)
+    assert model["exponent"] == pytest.approx(1.02, abs=2e-3)
+
+
+def test_saturated_range_starts_where_the_fixed_cost_is_a_fifth_of_the_step():
+    t0 = 2.5e-4
+    rows = [{"n_particles": n, "seconds_per_step": t0 + 1.3e-9 * n} for n in SIZES]
+    saturated = [r["n_particles"] for r in saturated_rows(rows, t0)]
+    # t0 <= 0.2 t  <=>  1.3e-9 N >= 4 t0  <=>  N >= 7.7e5
+    assert saturated == [1e6, 3e6, 1e7]
+
+
+def test_speedup_is_reference_time_over_gpu_time_at_the_same_n():
+    rows = [{"backend": "reference", "precision": "float64", "n_particles": 100,
+             "seconds_per_step": 2.0},
+            {"backend": "gpu", "precision": "float32", "n_particles": 100,
+             "seconds_per_step": 0.004},
+            {"backend": "gpu", "precision": "float32", "n_particles": 200,
+             "seconds_per_step": 0.004}]
+    assert speedups(rows) == {"float32": [{"n_particles": 100, "speedup": 500.0}]}
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_floor_neighbour_counts_match_the_brute_force_pairs(dim):
+    scene = dam_break(2e3 if dim == 2 else 4e3, dim)
+    params = scene.resolve()
+    pt, _ = build_particles(scene, params)
+    lo, hi = default_domain(pt, params)
+    grid = make_grid(lo, hi, params.support, params.periodic)
+    head = np.full(n_cells(grid), -1, np.int64)
+    next_in_cell, cell_of = np.full(pt.n, -1, np.int64), np.full(pt.n, -1, np.int64)
+    build_table(pt.x, pt.kind, grid, head, next_in_cell, cell_of)
+    counts = [np.zeros(pt.n, np.int64) for _ in range(4)]
+    touched = np.zeros(n_cells(grid), np.int8)
+    count_neighbours(pt.x, pt.kind, grid, head, next_in_cell, cell_of, *counts, touched)
+    pairs = brute_force_pairs(pt.x, pt.kind != LOST, grid.periodic, grid.box_length,
+                              grid.support)
+    from_fluid = pairs[pt.kind[pairs[:, 0]] == FLUID]
+    assert counts[2].sum() == np.sum(pt.kind[from_fluid[:, 1]] == FLUID)
+    assert counts[3].sum() == np.sum(pt.kind[from_fluid[:, 1]] == WALL)
+    # every neighbour is a candidate, and the candidates hold each particle itself
+    fluid = pt.kind == FLUID
+    assert np.all(counts[0][fluid] >= counts[2][fluid] + counts[3][fluid] + 1)
+
+
+def test_floor_traffic_follows_the_device_row_sizes():
+    c = scene_counts(2e3, 2)
+    f32 = {r["stage"]: r for r in floor_rows(c, "float32")}
+    f64 = {r["stage"]: r for r in floor_rows(c, "float64")}
+    rb = field_bytes(2, np.float32)
+    # a kick reads kind of all, v and acc of the fluid, writes v of the fluid
+    read, written = kernel_traffic("advect_kick", c, rb)
+    assert read == c["n"] * 1 + c["n_fluid"] * (8 + 8)
+    assert written == c["n_fluid"] * 8
+    # float64 moves more in every stage, and the pair stages count the same FLOP
+    for stage in f32:
+        assert f64[stage]["read_bytes"] > f32[stage]["read_bytes"]
+        assert f64[stage]["flop"] == f32[stage]["flop"]
+    assert f32["compute_force"]["flop"] > 0
