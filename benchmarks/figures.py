@@ -41,7 +41,7 @@ def plot_scaling(records: list[dict], path: str | Path) -> Path:
     """Seconds per step (left) and ns per particle-step (right) against N, log-log, with
     the cell list and brute-force pair searches of the reference and O(N), O(N^2) guides."""
     plt = _pyplot()
-    fig, (ax, ax_per) = plt.subplots(1, 2, figsize=(12, 5))
+    fig, (ax, ax_per) = plt.subplots(1, 2, figsize=(13, 7.5))
     all_n: list[float] = []
     first_step, first_brute = None, None
     for record in records:
@@ -66,7 +66,14 @@ def plot_scaling(records: list[dict], path: str | Path) -> Path:
                 label += f" from N={record['summary']['fit_from_n']:.2g}"
         marker = "o" if record["backend"] == "gpu" else "s"
         line = ax.loglog(n, t, marker=marker, label=label)[0]
-        ax_per.semilogx(n, 1e9 * t / n, marker=marker, color=line.get_color(), label=label)
+        ax_per.semilogx(n, 1e9 * t / n, marker=marker, color=line.get_color(),
+                        label=f"{record['backend']} {record['dim']}D {precision}, per particle")
+        if all("n_fluid" in r for r in rows):
+            fluid = np.array([r["n_fluid"] for r in rows], float)
+            ax_per.semilogx(n, 1e9 * t / fluid, marker=marker, ls="--", mfc="none",
+                            color=line.get_color(),
+                            label=f"{record['backend']} {record['dim']}D {precision}, "
+                                  "per fluid particle")
         all_n += list(n)
         if first_step is None:
             first_step = (n[0], t[0])
@@ -90,17 +97,18 @@ def plot_scaling(records: list[dict], path: str | Path) -> Path:
         anchor = first_brute or first_step
         if anchor is not None:
             _guide(ax, lo, min(hi, 100 * lo), *anchor, 2, "O(N^2)")
-    ax.set_xlabel("particles N")
+    ax.set_xlabel("particles N (fluid and walls)")
     ax.set_ylabel("seconds")
-    ax.set_title("time per step (velocity Verlet, one force evaluation) and pair search")
+    ax.set_title("time per step (velocity Verlet, one force evaluation) and pair search",
+                 fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=1)
     ax_per.set_yscale("log")
-    ax_per.set_xlabel("particles N")
+    ax_per.set_xlabel("particles N (fluid and walls)")
     ax_per.set_ylabel("ns per particle-step")
-    ax_per.set_title("cost per particle (flat = O(N))")
+    ax_per.set_title("cost per particle (flat = O(N))", fontsize=10)
     ax_per.grid(True, which="both", alpha=0.3)
-    ax_per.legend(fontsize=7)
+    ax_per.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     fig.suptitle("twinsph dam break: scaling with N")
     fig.tight_layout()
     path = Path(path)
@@ -125,6 +133,8 @@ def plot_speedup(record: dict, path: str | Path) -> Path:
         n = [p["n_particles"] for p in ratios]
         ax_up.loglog(n, [p["speedup"] for p in ratios], marker="o",
                      label=f"GPU {precision} / reference")
+    # the poster's figure (issue 6): over 450x at 1e6 particles in 2D
+    ax_up.axhline(450, color="0.6", ls=":", lw=1, label="poster: 450x")
     machine = f"{record.get('card')}, reference on one core of {record.get('cpu')}"
     ax.set_xlabel("particles N")
     ax.set_ylabel("ns per particle-step")
