@@ -11,7 +11,8 @@ Cases (names as `python -m benchmarks.validation CASE` takes them):
   0.146 m, H = 2a, L = 4a): front Z = x/a against T = t sqrt(2 g/a) (= n t sqrt(g/a)),
   scored against the a = 2.25 in table and the a = 1.125 in digitisation over the points
   with Z < L/a (before the experimental front reaches the far wall); residual height
-  eta = h/(2a) at the back wall against tau = t sqrt(g/a); Koshizuka & Oka's two
+  eta = h/(2a) at the back wall against tau = t sqrt(g/a) for tau < 6 (before the bore
+  reflected from the far wall comes back); Koshizuka & Oka's two
   digitisations plotted beside, not scored;
 - ``dam-break-square``: the square column (n^2 = 1, L = 6a): front against T = t sqrt(g/a)
   and residual height eta = h/a;
@@ -69,11 +70,12 @@ class Reference:
     label: str
     scored: bool = True
     y_below: float = math.inf  # keep only points with y < y_below (e.g. before the far wall)
+    t_below: float = math.inf  # keep only points with t < t_below
 
     def points(self) -> tuple[np.ndarray, np.ndarray]:
         table = experiments.load(self.data)
         t, y = table[self.t_column].astype(float), table[self.y_column].astype(float)
-        keep = np.isfinite(t) & np.isfinite(y) & (y < self.y_below)
+        keep = np.isfinite(t) & np.isfinite(y) & (y < self.y_below) & (t < self.t_below)
         if "check" in table.dtype.names and table["check"].dtype.kind not in "f":
             keep &= table["check"] == b"ok"
         return t[keep], y[keep]
@@ -180,9 +182,9 @@ def dam_break_n2() -> DamBreak:
         case_params={"preset": "martin-moyce"},
         length_label="a",
         length=a,
-        # the height data reach tau = 7.4; the far wall is reached near T = 3 (tau = 2.1)
-        t_end=7.6 * math.sqrt(a / G),
-        resolutions={"reference": (10, 15, 20), "gpu": (40, 80, 160)},
+        # the scored height data reach tau = 5.25; the far wall is reached near T = 3
+        t_end=6.5 * math.sqrt(a / G),
+        resolutions={"reference": (10, 15, 20), "gpu": (25, 50, 100)},
         references=(
             Reference("front", "martin_moyce_1952_n2_2_a2.25in_front_table", "T", "Z",
                       "M&M table a=2.25in", y_below=length_over_a),
@@ -192,8 +194,11 @@ def dam_break_n2() -> DamBreak:
                       "K&O (PySPH digitisation)", scored=False),
             Reference("front", "dualsphysics_koshizuka_oka_1996_front", "T", "Z",
                       "K&O (DualSPHysics file)", scored=False),
+            # M&M's channel was long; in this 4a tank the bore reflected from the far wall
+            # is back at the back wall near tau = 6.5 (measured at a/20), so later points
+            # (tau = 7.4) are left out
             Reference("height", "martin_moyce_1952_n2_2_a2.25in_height_table", "tau", "eta",
-                      "M&M table a=2.25in"),
+                      "M&M table a=2.25in", t_below=6.0),
         ),
         primary="front vs M&M table a=2.25in: Z",
         sweep_t_end=3.7 / math.sqrt(2.0 * G / a),  # the front data (T <= 3.6) only
@@ -211,7 +216,7 @@ def dam_break_square() -> DamBreak:
         length_label="a",
         length=a,
         t_end=6.5 * math.sqrt(a / G),  # the height data reach tau = 6.3
-        resolutions={"reference": (10, 15, 20), "gpu": (40, 80, 160)},
+        resolutions={"reference": (10, 15, 20), "gpu": (25, 50, 100)},
         references=(
             Reference("front", "martin_moyce_1952_n2_1_front_square_jaxsph", "T", "Z",
                       "M&M square (jax-sph)", y_below=6.0),
@@ -244,7 +249,8 @@ class Buchner(ValidationCase):
         H = self.length
         t = np.asarray(result.gauges["t [s]"]) * math.sqrt(G / H)
         scale = result.params.rho0 * G * H
-        return {name: Series(t, _gauge_column(gauges, result, 3 + i) / scale)
+        # a probe with no fluid within 2h reads NaN: it is dry, at atmospheric pressure 0
+        return {name: Series(t, np.nan_to_num(_gauge_column(gauges, result, 3 + i)) / scale)
                 for i, name in enumerate(self.probe_heights)}
 
     def score(self, ref, s, t_data, y_data):
@@ -260,7 +266,7 @@ def buchner() -> Buchner:
         length_label="H",
         length=H,
         t_end=7.6 * math.sqrt(H / G),  # the data reach T = 7.5
-        resolutions={"reference": (10, 15, 20), "gpu": (50, 100, 200)},
+        resolutions={"reference": (10, 15, 20), "gpu": (25, 50, 100)},
         references=(
             Reference("P1 (y=0.16 m)", "buchner_2002_pressure_P1_trixiparticles", "T", "P",
                       "Buchner P1 (TrixiParticles)"),
@@ -331,7 +337,7 @@ def hydrostatic() -> Hydrostatic:
         length_label="H",
         length=H,
         t_end=10.0,
-        resolutions={"reference": (10, 15, 20), "gpu": (25, 50, 100)},
+        resolutions={"reference": (10, 15, 20), "gpu": (16, 32, 64)},
         primary="all probes: error at t_end",
         sweep_t_end=2.0,  # the sweep scores the probes at 2 s, not 10 s
         sample_count=200,
@@ -412,7 +418,7 @@ def water_entry() -> WaterEntry:
         length_label="D",
         length=D,
         t_end=1.5 * math.sqrt(D / G),  # the experiment reaches T = 1.13
-        resolutions={"reference": (10, 14, 20), "gpu": (40, 80, 160)},
+        resolutions={"reference": (10, 14, 20), "gpu": (20, 40, 80)},
         references=(
             Reference("penetration", "water_entry_cylinder_rho500_penetration_experiment", "T",
                       "Y", "Greenhow & Lin (experiment)"),

@@ -103,3 +103,21 @@ def test_dam_break_runs_to_25_sqrt_h_over_g():
     row = stress.run_stress(spec, "reference")
     assert row.verdict != "blew up", row.fault
     assert row.t_reached / row.time_scale >= 25
+
+
+@pytest.mark.gpu
+def test_gpu_blow_up_is_a_row_too():
+    spec = stress.StressSpec("test", "dam-break", "density band 1e-4",
+                             stress._dam_break(6, density_band=1e-4), 0.05)
+    row = stress.run_stress(spec, "gpu")
+    assert row.verdict == "blew up" and "density outside the allowed band" in row.fault
+
+
+@pytest.mark.gpu
+def test_gpu_short_hydrostatic_run_agrees_with_the_reference():
+    spec = stress.StressSpec("test", "hydrostatic", "0.2 s", stress._hydrostatic(0.3, 6), 0.2,
+                             probes=((0.3, 0.0),))
+    ref = stress.run_stress(spec, "reference")
+    gpu = stress.run_stress(spec, "gpu", "float64")
+    assert gpu.verdict == "stable" and gpu.steps == ref.steps
+    assert gpu.energy_drift == pytest.approx(ref.energy_drift, rel=1e-6, abs=1e-9)

@@ -112,3 +112,26 @@ def test_validation_dry_run_estimates_without_running(capsys):
 def test_bad_resolutions_name_the_option():
     with pytest.raises(ValueError, match="--resolutions='1,x'"):
         validation.parse_resolutions("1,x", (10,))
+
+
+@pytest.mark.gpu
+def test_gpu_validation_run_matches_the_reference_in_float64():
+    """The same Taylor-Green validation run on both backends (float64) scores the same."""
+    vcase = validation_cases.get("taylor-green")
+    ref = run_validation(vcase, 16, "reference", t_end=0.2)
+    gpu = run_validation(vcase, 16, "gpu", "float64", t_end=0.2)
+    assert gpu.fault is None and gpu.steps == ref.steps
+    assert gpu.metrics["decay rate: simulated [1/s]"] == pytest.approx(
+        ref.metrics["decay rate: simulated [1/s]"], rel=1e-6)
+
+
+@pytest.mark.gpu
+def test_gpu_dam_break_front_matches_the_reference_in_float32():
+    vcase = validation_cases.get("dam-break")
+    ref = run_validation(vcase, 10, "reference", t_end=0.1)
+    gpu = run_validation(vcase, 10, "gpu", "float32", t_end=0.1)
+    a = vcase.length
+    dx = a / 10
+    z_ref, z_gpu = ref.series["front"].y, gpu.series["front"].y
+    n = min(len(z_ref), len(z_gpu))
+    assert np.max(np.abs(z_ref[:n] - z_gpu[:n])) * a < 0.05 * dx
