@@ -7,7 +7,7 @@ shows a shipped case (`twinsph.cases.info`): the summary, the parameters with th
 defaults and docs (3D-only ones marked), the presets, the default spacing rule, t_end, c0,
 the scheme settings and the sources. ```{parameter-table}``` lists every scheme parameter
 (`twinsph.scene.PARAMETER_DOCS`); ```{cli-help} run``` shows `twinsph run --help` as the
-parser formats it.
+parser formats it; ```{results-markdown} PATH``` the tables of a benchmark's JSON record.
 """
 
 from __future__ import annotations
@@ -112,8 +112,33 @@ class CliHelp(SphinxDirective):
         return [block]
 
 
+class ResultsMarkdown(SphinxDirective):
+    """```{results-markdown} PATH```: the Markdown tables a benchmark wrote into its JSON
+    record (the `markdown` field, or `:key:`), shown as the record holds them today."""
+
+    required_arguments = 1
+    option_spec = {"key": lambda text: text.strip()}
+
+    def run(self) -> list[nodes.Node]:
+        import json
+        from pathlib import Path
+
+        rel_path, path = self.env.relfn2path(self.arguments[0])
+        self.env.note_dependency(rel_path)
+        key = self.options.get("key", "markdown")
+        try:
+            text = json.loads(Path(path).read_text())[key]
+        except (OSError, ValueError, KeyError) as err:
+            raise self.error(f"results-markdown: {self.arguments[0]}: {err!r}") from err
+        container = nodes.container(classes=["results-markdown"])
+        self.state.nested_parse(StringList(text.splitlines(), source=rel_path),
+                                self.content_offset, container)
+        return [container]
+
+
 def setup(app):
     app.add_directive("case-table", CaseTable)
     app.add_directive("parameter-table", ParameterTable)
     app.add_directive("cli-help", CliHelp)
+    app.add_directive("results-markdown", ResultsMarkdown)
     return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
