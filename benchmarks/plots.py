@@ -46,11 +46,13 @@ def plot_validation(vcase, records, path: Path, title: str) -> Path:
                 t = np.linspace(0.0, vcase.t_end, 200)
                 ax.plot(t, np.exp(-vcase.decay_rate_exact() * t), "k--", label="analytic")
                 ax.set_yscale("log")
+            beside = iter(("s", "^", "v", "D"))
+            scored = iter(("o", "P", "X", "*"))
             for ref in vcase.references:
                 if ref.series != name:
                     continue
                 t, y = ref.points()
-                marker = "o" if ref.scored else "s"
+                marker = next(scored) if ref.scored else next(beside)
                 face = "k" if ref.scored else "none"
                 ax.plot(t, y, marker, mfc=face, mec="k" if ref.scored else "C3", ms=4, ls="none",
                         label=ref.label + ("" if ref.scored else " (not scored)"))

@@ -51,7 +51,7 @@ class Series:
     y: np.ndarray
 
     def to_json(self) -> dict:
-        return {"t": [float(v) for v in self.t], "y": [float(v) for v in self.y]}
+        return {"t": [float(f"{v:.7g}") for v in self.t], "y": [float(f"{v:.7g}") for v in self.y]}
 
     @classmethod
     def from_json(cls, d: dict) -> Series:
