@@ -183,34 +183,34 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
     {
         echo "studies: $studies ($(date -u +%FT%TZ))"
         if wants ceilings; then
-            timeout 120 python -m benchmarks.ceilings --out "$BENCH/ceilings.json"
+            timeout 120 python -m benchmarks.ceilings --out "$BENCH/"
             pack
         fi
         if wants scaling; then
             references=$(ls benchmarks/results/scaling-reference-*.json 2>/dev/null)
             timeout 200 python -m benchmarks.scaling --backend gpu --dim 2 \
                 --sizes 1e4 3e4 1e5 3e5 1e6 3e6 1e7 --min-time 0.5 \
-                --out "$BENCH/scaling-gpu-2d.json" --figure "$BENCH/scaling.png" \
-                --with $references
+                --out "$BENCH/" --figure "$BENCH/scaling.png" --with $references
             pack
             timeout 200 python -m benchmarks.scaling --backend gpu --dim 3 \
                 --sizes 1e4 3e4 1e5 3e5 1e6 2e6 5e6 --min-time 0.5 \
-                --out "$BENCH/scaling-gpu-3d.json" --figure "$BENCH/scaling.png" \
-                --with "$BENCH/scaling-gpu-2d.json" $references
+                --out "$BENCH/" --figure "$BENCH/scaling.png" \
+                --with $(ls "$BENCH"/scaling-gpu-2d-*.json 2>/dev/null) $references
             pack
         fi
         if wants floor; then  # the fractions need the ceilings and the GPU scaling rows
             inputs=""
-            [ -f "$BENCH/ceilings.json" ] && inputs="--ceilings $BENCH/ceilings.json"
+            ceilings=$(ls "$BENCH"/ceilings-*.json 2>/dev/null | head -1)
+            [ -n "$ceilings" ] && inputs="--ceilings $ceilings"
             measured=$(ls "$BENCH"/scaling-gpu-*.json 2>/dev/null)
             [ -n "$measured" ] && inputs="$inputs --measured $measured"
-            timeout 120 python -m benchmarks.floor $inputs --out "$BENCH/floor.json" \
+            timeout 120 python -m benchmarks.floor $inputs --out "$BENCH/" \
                 --markdown "$BENCH/floor.md"
             pack
         fi
         if wants speedup; then
             timeout 240 python -m benchmarks.speedup --dim 2 --sizes 1e4 3e4 1e5 3e5 1e6 \
-                --out "$BENCH/speedup-2d.json" --figure "$BENCH/speedup.png"
+                --out "$BENCH/" --figure "$BENCH/speedup.png"
             pack
         fi
         if wants stages; then
