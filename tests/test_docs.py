@@ -95,6 +95,30 @@ def test_every_cudaobject_names_a_kernel_that_exists(cuda):
     assert func.text.rstrip().endswith("}") and name in func.text
 
 
+_PLOT = re.compile(r"^\.\. plot:: (\S+)", re.M)
+
+
+def _referenced_files() -> list[tuple[Path, str, Path]]:
+    """(page, what, path) of every image, include, results record and plot script a page
+    names: a missing one fails the -W build, and this says which."""
+    out = []
+    for page in PAGES:
+        for name in ("image", "figure", "include", "results-markdown"):
+            for d in directives(page, name):
+                out.append((page, name, (page.parent / d["args"][0]).resolve()))
+        for script in _PLOT.findall(page.read_text()):
+            out.append((page, "plot", (DOCS / script).resolve()))
+    return out
+
+
+def test_every_file_a_page_shows_exists():
+    files = _referenced_files()
+    assert len([f for f in files if f[1] == "plot"]) >= 9
+    missing = [f"{page.relative_to(DOCS)}: {what} {path}" for page, what, path in files
+               if not path.is_file()]
+    assert not missing, "\n".join(missing)
+
+
 # ----------------------------------------------------------------- the checks themselves
 def test_python_object_check_fails_for_a_name_that_is_gone():
     source = "def kept():\n    pass\n\nclass Backend:\n    def step(self):\n        pass\n"
