@@ -169,3 +169,13 @@ def test_twinsph_run_render_runs_then_draws_and_animates(tmp_path, capsys):
 def test_twinsph_render_of_a_folder_without_a_run_is_an_input_error(tmp_path, capsys):
     assert main(["render", str(tmp_path)]) == 2
     assert "has no run.json" in capsys.readouterr().err
+
+
+def test_a_new_run_in_the_same_folder_removes_the_earlier_runs_pictures(tmp_path):
+    out = tmp_path / "run"
+    args = ["run", "hydrostatic", "--dx", "0.05", "--t-end", "0.01", "--out", str(out),
+            "--no-progress", "--output-interval", "0.005"]
+    assert main([*args, "--render", "--format", "gif"]) == 0
+    assert (out / "animation.gif").exists() and list((out / "frames").glob("*.png"))
+    assert main(args) == 0
+    assert not (out / "animation.gif").exists() and not list((out / "frames").glob("*.png"))

@@ -61,7 +61,7 @@ def write_mp4(frames: list[Path], path: Path, fps: float = 10.0) -> Path:
     return path
 
 
-def write_gif(frames: list[Path], path: Path, fps: float = 10.0, colours: int = 64) -> Path:
+def write_gif(frames: list[Path], path: Path, fps: float = 10.0, colours: int = 32) -> Path:
     """The frames as a looping GIF at `fps` frames per second (Pillow), `colours` per frame."""
     from PIL import Image
 

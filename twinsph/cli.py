@@ -214,6 +214,9 @@ def _picture_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--fps", type=_positive_float, default=10.0, help="animation frames per second"
     )
+    parser.add_argument(
+        "--dpi", type=int, default=100, help="frame resolution, pixels per inch (default 100)"
+    )
 
 
 # --------------------------------------------------------------------- twinsph cases
@@ -445,7 +448,8 @@ def render_pictures(out: Path, args: argparse.Namespace) -> None:
     from .render import render_run
 
     fmt = None if args.animation_format == "none" else args.animation_format
-    result = render_run(out, color_by=args.color_by, view=args.view, fmt=fmt, fps=args.fps)
+    result = render_run(out, color_by=args.color_by, view=args.view, fmt=fmt, fps=args.fps,
+                        dpi=args.dpi)
     source = {
         "snapshots": "stored in the snapshots by the run's backend",
         "positions": "computed from the snapshot positions (reference find_surface)",

@@ -224,7 +224,8 @@ def draw_snapshot(snapshot: dict, record: dict, surface: np.ndarray, limits: np.
     present = {"wall": (kind == WALL).any(), "body": (kind == BODY).any()}
     handles = [Line2D([], [], marker="o", linestyle="", color=colour, label=label)
                for label, colour in legend if present.get(label, True)]
-    ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.8)
+    if handles:
+        ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.8)
     ax.set_title(title)
     fig.tight_layout()
     area = perspective_marker_area(fig, limits, dx) if perspective else marker_area(ax, fig, dx)
@@ -255,6 +256,8 @@ def render_run(out: Path, color_by: str | None = None, view: str = "auto",
 
     if fmt is not None and fmt not in FORMATS:
         raise ValueError(f"format={fmt!r} is not valid: expected one of {list(FORMATS)}")
+    if not (isinstance(dpi, int) and 10 <= dpi <= 1000):
+        raise ValueError(f"dpi={dpi!r} is not valid: expected a whole number 10 .. 1000")
     out = Path(out)
     record = load_record(out)
     snapshots = [load_snapshot(out / item["file"]) for item in record["snapshots"]]
