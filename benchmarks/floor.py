@@ -15,7 +15,7 @@ For one velocity-Verlet step (one force evaluation) of the 2D and the 3D dam bre
 - FLOP per pair, counted by hand from density.cu / force.cu / sph.cuh (`FLOP`, below);
 - with --ceilings (benchmarks/ceilings.py) the floor time of each stage, max(bytes /
   bandwidth, FLOP / FMA rate), and with --measured (benchmarks/scaling.py GPU JSONs, the
-  row of the same N) each stage's achieved fraction floor / measured.
+  row of the same N; speedup.py JSONs too) each stage's achieved fraction floor / measured.
 
 Prints markdown tables (for benchmarks/NOTES.md) and writes
 benchmarks/results/floor-<machine>.json.
@@ -227,11 +227,14 @@ def floor_rows(c: dict, precision: str) -> list[dict]:
 
 
 def measured_stage_times(records: list[dict], dim: int, precision: str, n: int) -> dict | None:
-    """Stage seconds per step of the GPU scaling row with this N, dim and precision."""
+    """Stage seconds per step of the GPU row (scaling or speed-up JSON) with this N, dim and
+    precision."""
     for record in records:
-        if record.get("backend") != "gpu" or record.get("dim") != dim:
+        if record.get("dim") != dim:
             continue
         for row in record["rows"]:
+            if row.get("backend", record.get("backend")) != "gpu":
+                continue
             if row["n_particles"] == n and row["precision"] == precision:
                 return {"stages": row["stage_seconds_per_step"],
                         "step": row["seconds_per_step"], "card": record.get("card")}
@@ -320,7 +323,8 @@ def main(argv=None) -> int:
     parser.add_argument("--size-3d", type=parse_size, default=1e6, help="fluid target, 3D")
     parser.add_argument("--ceilings", default=None, help="benchmarks/ceilings.py JSON")
     parser.add_argument("--measured", nargs="*", default=[],
-                        help="benchmarks/scaling.py GPU JSONs (rows of the same N)")
+                        help="benchmarks/scaling.py or speedup.py GPU JSONs (rows of the "
+                             "same N)")
     parser.add_argument("--out", default=None, help="JSON file or folder")
     parser.add_argument("--markdown", default=None, help="also write the tables here")
     parser.add_argument("--commit", default=None)
@@ -328,7 +332,7 @@ def main(argv=None) -> int:
     for path in [args.ceilings, *args.measured]:
         if path and not Path(path).is_file():
             parser.error(f"{path!r} is not a file: expected a JSON of benchmarks/ceilings.py "
-                         "(--ceilings) or benchmarks/scaling.py (--measured)")
+                         "(--ceilings) or benchmarks/scaling.py / speedup.py (--measured)")
     ceilings = json.loads(Path(args.ceilings).read_text()) if args.ceilings else None
     measured = [json.loads(Path(p).read_text()) for p in args.measured]
     record = run_record("floor", args.commit, with_card=False)

@@ -15,17 +15,17 @@
 #    same machine (median of a few steps after warm-up at 1e4 and 1e5; at 1e6 only 2 steps,
 #    each of which takes seconds), and writes $OUT/gpu_bench.json (card, date, command,
 #    git commit, ns per particle-step);
-# 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some of
-#    "ceilings scaling floor speedup stages"), into a scratch folder (TWINSPH_BENCH_DIR to
-#    keep it) packed after each one into $OUT/bench_results.tar.gz (the device returns at
-#    most 8 files), their log in
-#    $OUT/bench.log: the card's ceilings (benchmarks/ceilings.py), the GPU scaling study in
-#    2D (1e4..1e7) and 3D (1e4..5e6) (benchmarks/scaling.py), the floor table with each
-#    stage's achieved fraction (benchmarks/floor.py), the speed-up study (float32 and
-#    float64 over the reference, 1e4..1e6, benchmarks/speedup.py) and the stage benchmarks
-#    (pytest-benchmark, both backends, benchmarks/test_bench_stages.py). About 4-5 minutes
-#    on an H100 on top of the ~100 s above. TWINSPH_GIT_COMMIT names the commit where the
-#    machine has no git.
+# 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some
+#    of "ceilings scaling speedup floor stages speedup3d"), into a scratch folder
+#    (TWINSPH_BENCH_DIR to keep it), packed after each one into $OUT/bench_results.tar.gz
+#    (the device returns at most 8 files), their log in $OUT/bench.log: the card's ceilings
+#    (benchmarks/ceilings.py), the GPU scaling study in 2D (1e4..1e7) and 3D (1e4..5e6)
+#    (benchmarks/scaling.py), the speed-up study (float32 and float64 over the reference,
+#    1e4..1e6 in 2D, benchmarks/speedup.py), the floor table with each stage's achieved
+#    fraction (benchmarks/floor.py), the stage benchmarks (pytest-benchmark, both
+#    backends, benchmarks/test_bench_stages.py) and a 3D speed-up (1e4..1e6). About 5
+#    minutes on an H100 on top of the ~100 s above. TWINSPH_GIT_COMMIT names the commit
+#    where the machine has no git.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT="${OUT:-benchmarks/results/local}"
@@ -172,7 +172,7 @@ for r in rows:
 PY
 
 if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
-    studies="${TWINSPH_STUDIES:-ceilings scaling floor speedup stages}"
+    studies="${TWINSPH_STUDIES:-ceilings scaling speedup floor stages speedup3d}"
     # outside $OUT (the device returns at most 8 files): only the packed copy goes back
     BENCH="${TWINSPH_BENCH_DIR:-$(mktemp -d)/bench}"
     mkdir -p "$BENCH"
@@ -198,19 +198,19 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
                 --with $(ls "$BENCH"/scaling-gpu-2d-*.json 2>/dev/null) $references
             pack
         fi
-        if wants floor; then  # the fractions need the ceilings and the GPU scaling rows
-            inputs=""
-            ceilings=$(ls "$BENCH"/ceilings-*.json 2>/dev/null | head -1)
-            [ -n "$ceilings" ] && inputs="--ceilings $ceilings"
-            measured=$(ls "$BENCH"/scaling-gpu-*.json 2>/dev/null)
-            [ -n "$measured" ] && inputs="$inputs --measured $measured"
-            timeout 120 python -m benchmarks.floor $inputs --out "$BENCH/" \
-                --markdown "$BENCH/floor.md"
-            pack
-        fi
         if wants speedup; then
             timeout 240 python -m benchmarks.speedup --dim 2 --sizes 1e4 3e4 1e5 3e5 1e6 \
                 --out "$BENCH/" --figure "$BENCH/speedup.png"
+            pack
+        fi
+        if wants floor; then  # fractions: the ceilings and the GPU rows of the same N
+            inputs=""
+            ceilings=$(ls "$BENCH"/ceilings-*.json 2>/dev/null | head -1)
+            [ -n "$ceilings" ] && inputs="--ceilings $ceilings"
+            measured=$(ls "$BENCH"/scaling-gpu-*.json "$BENCH"/speedup-*.json 2>/dev/null)
+            [ -n "$measured" ] && inputs="$inputs --measured $measured"
+            timeout 120 python -m benchmarks.floor $inputs --out "$BENCH/" \
+                --markdown "$BENCH/floor.md"
             pack
         fi
         if wants stages; then
@@ -218,6 +218,11 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
                 --benchmark-max-time=0.25 --benchmark-min-rounds=5 \
                 --benchmark-json="$BENCH/bench_stages.json" \
                 --benchmark-columns=median,iqr,rounds --benchmark-sort=name -q -p no:cacheprovider
+            pack
+        fi
+        if wants speedup3d; then  # 3D: the reference takes ~10 s a step at 1e6
+            timeout 200 python -m benchmarks.speedup --dim 3 --sizes 1e4 1e5 1e6 \
+                --out "$BENCH/" --figure "$BENCH/speedup-3d.png"
             pack
         fi
         echo "studies done ($(date -u +%FT%TZ))"
