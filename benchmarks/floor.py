@@ -186,6 +186,8 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
     if kernel == "compute_force":  # x of every candidate; fluid rows; wall frames near fluid
         fluid_rows = rb["v"] + rb["rho"] + rb["p"] + rb["m"]
         wall_rows = rb["m"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
+        if c["dim"] == 3:  # boundary_strength reads whether the wall is curved, and t2
+            wall_rows += rb["curved"] + rb["tangent2"]
         read = n * (rb["kind"] + rb["cell_of"]) + nt * rb["x"] + nf * fluid_rows
         return read + nwt * wall_rows + 8 * touched, n * (rb["acc"] + rb["visc_max"])
     if kernel == "advect_kick":
