@@ -173,9 +173,8 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
         return 0, 4 * cells
     if kernel == "find_cell_range":  # -> sorted_index (int32), start and end per occupied cell
         return n * (rb["cell_of"] + rb["original_id"]), 4 * n + 8 * occupied
-    if kernel == "watch":
-        return n * (rb["x"] + rb["v"] + rb["kind"] + rb["cell_of"] + rb["original_id"]) + (
-            nf * rb["rho"]), 0
+    if kernel == "watch":  # original_id only for a faulty particle
+        return n * (rb["x"] + rb["v"] + rb["kind"] + rb["cell_of"]) + nf * rb["rho"], 0
     if kernel == "compute_density_rate":  # fluid a and fluid b: x, v, rho, m; kind of all
         fluid_rows = rb["x"] + rb["v"] + rb["rho"] + rb["m"] + rb["cell_of"]
         return n * rb["kind"] + nf * fluid_rows + 8 * touched, nf * (
