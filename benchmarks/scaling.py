@@ -261,11 +261,12 @@ def main(argv=None) -> int:
             DEFAULT_SEARCH_SIZES[args.dim])
         record["neighbour_search"] = neighbour_search_rows(search, args.dim, args.brute_max_n)
     summary = record["summary"]
-    print(f"fitted exponent {summary['fit']['exponent']:.3f} over N = {summary['fit_from_n']}"
-          f"..{summary['fit_to_n']} ({summary['fit_range']})")
-    if summary["fit_cpu_time"]:
-        print(f"on the process's CPU time: {summary['fit_cpu_time']['exponent']:.3f}")
-    print(f"against the fluid particles: {summary['fit_fluid']['exponent']:.3f}")
+    if summary["fit"]["exponent"] is not None:
+        print(f"fitted exponent {summary['fit']['exponent']:.3f} over N = "
+              f"{summary['fit_from_n']}..{summary['fit_to_n']} ({summary['fit_range']})")
+        if summary["fit_cpu_time"]:
+            print(f"on the process's CPU time: {summary['fit_cpu_time']['exponent']:.3f}")
+        print(f"against the fluid particles: {summary['fit_fluid']['exponent']:.3f}")
     model = summary["fixed_cost_model"]
     if model["exponent"] is not None:
         print(f"t = t0 + c N^b: t0 = {model['t0_s'] * 1e3:.3f} ms, b = {model['exponent']:.3f}")
