@@ -131,6 +131,7 @@ def test_python_object_check_fails_for_a_name_that_is_gone():
 CUDA_SAMPLE = """\
 // a comment with braces { and a fake __global__ void decoy( in it
 #define N 3
+// ------------------------------------------ kernels (a section rule, left out)
 // W = alpha_d w(q)
 __device__ __forceinline__ float kernel_w(float q) {
     const char* s = "}";  // a brace in a string
@@ -150,8 +151,8 @@ extern "C" __global__ void step(
 
 def test_cuda_function_is_cut_out_by_brace_matching():
     kernel_w = find_cuda_function(CUDA_SAMPLE, "kernel_w")
-    assert kernel_w.first_line == 3  # the comment right above comes along
-    assert kernel_w.last_line == 8
+    assert kernel_w.first_line == 4  # the comment right above comes along, the rule not
+    assert kernel_w.last_line == 9
     assert kernel_w.text.splitlines()[-1] == "}"
     step = find_cuda_function(CUDA_SAMPLE, "step", with_comment=False)
     assert step.text.startswith('extern "C" __global__ void step(')

@@ -5,7 +5,8 @@
 
 finds the `__global__` or `__device__` function `compute_density_rate` in the file (the
 declaration up to the brace that closes its body, found by brace matching that skips
-comments, strings and character literals), with the `//` comment block right above it, and
+comments, strings and character literals), with the `//` comment block right above it (up
+to a `// -----` section rule), and
 shows it as a CUDA code block with the file's own line numbers. A name that is not defined
 in the file, or defined more than once, is an error: a page cannot show a kernel that no
 longer exists. The literalinclude `:pyobject:` option does the same for Python.
@@ -22,6 +23,9 @@ from typing import NamedTuple
 from docutils import nodes
 from docutils.parsers.rst import directives
 from sphinx.util.docutils import SphinxDirective
+
+
+_SECTION_RULE = re.compile(r"^\s*//\s*-{5,}")
 
 
 class CudaFunction(NamedTuple):
@@ -108,8 +112,9 @@ def find_cuda_function(text: str, name: str, with_comment: bool = True) -> CudaF
     lines = text.splitlines()
     first = text.count("\n", 0, start)  # 0-based line of the declaration
     last = text.count("\n", 0, i)  # 0-based line of the closing brace
-    if with_comment:
-        while first > 0 and lines[first - 1].lstrip().startswith("//"):
+    if with_comment:  # the comment block right above, up to a "// -----" section rule
+        while (first > 0 and lines[first - 1].lstrip().startswith("//")
+               and not _SECTION_RULE.match(lines[first - 1])):
             first -= 1
     return CudaFunction(name, first + 1, last + 1, "\n".join(lines[first:last + 1]))
 
