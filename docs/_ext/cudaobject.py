@@ -24,7 +24,6 @@ from docutils import nodes
 from docutils.parsers.rst import directives
 from sphinx.util.docutils import SphinxDirective
 
-
 _SECTION_RULE = re.compile(r"^\s*//\s*-{5,}")
 
 
