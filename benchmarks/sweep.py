@@ -58,7 +58,8 @@ def plan(vcase, backend: str, resolutions, base: int, precisions, only) -> list[
     runs = []
     for precision in precisions:
         for res in resolutions:
-            runs.append({"group": f"resolution ({precision})", "label": f"{res}",
+            runs.append({"group": f"resolution ({precision})",
+                         "label": f"{vcase.length_label}/dx={res}",
                          "resolution": res, "precision": precision, "overrides": {}})
     for option, variants in OPTIONS.items():
         if option in vcase.sweep_skip or (only and option not in only):
