@@ -30,10 +30,11 @@ def dam_break_dx(target: float, dim: int, a: float = 0.146) -> float:
     return (volume / target) ** (1.0 / dim)
 
 
-def time_case(dim: int, target: float, steps: int, repeats: int) -> dict:
+def time_case(dim: int, target: float, steps: int, repeats: int,
+              backend: str = "reference") -> dict:
     dx = dam_break_dx(target, dim)
     scene = cases.get("dam-break", dim=dim, dx=dx)
-    sim = twinsph.Simulation(scene, backend="reference")
+    sim = twinsph.Simulation(scene, backend=backend)
     sim.run(1.0, progress=False, max_steps=3)  # warm-up
     n = sim.particle_counts["total"]
     per_step = []

@@ -63,6 +63,7 @@ class ReferenceBackend:
                            np.zeros((nb, 4)), np.zeros((nb, 3)))
         self.lost = 0
         self.fault = (NO_FAULT, -1)
+        self.blocks = np.array([0, n], np.int64)  # the pair stages' particle loop: one block
 
     # ------------------------------------------------------------------ stages
     def build_table(self) -> None:
@@ -78,14 +79,15 @@ class ReferenceBackend:
         pt = self.particles
         compute_density_pressure(pt.x, pt.v, pt.rho, pt.m, pt.kind, self.grid, self.head,
                                  self.next_in_cell, self.cell_of, self.phys, density_step,
-                                 self.drho, pt.p, self.n_fluid_neighbours, self.shift)
+                                 self.drho, pt.p, self.n_fluid_neighbours, self.shift,
+                                 self.blocks)
 
     def compute_force(self) -> None:
         pt = self.particles
         compute_force(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
                       pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
                       self.next_in_cell, self.cell_of, self.phys, self.acc,
-                      self.contact_acc, self.visc_max)
+                      self.contact_acc, self.visc_max, self.blocks)
 
     def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
         """One integrator phase of the fluid at simulated time t (for the settling damping)."""

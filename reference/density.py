@@ -4,7 +4,7 @@ Only fluid particles carry SPH density; walls and bodies act through the repulsi
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..particles import FLUID
 from .kernels import kernel_dwdr, kernel_w
@@ -19,32 +19,20 @@ def tait_pressure(rho, phys):
 
 
 @njit(cache=True)
-def compute_density_pressure(
-    x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, density_step, drho, p,
-    n_fluid_neighbours, shift,
-):
-    """Density and pressure of every fluid particle.
-
-    Inputs: x, v (N, d); rho, m (N,); kind (N,); the table (grid, head, next_in_cell,
-    cell_of); phys; density_step [s], the part of the step the new continuity rate still
-    has to carry the density (dt/2 after velocity Verlet's drift, 0 otherwise), applied
-    before the pressure so that the force sees p(rho) at the positions' time level.
-    Outputs: drho (N,) the continuity rate [kg/m^3/s] (continuity), or rho overwritten by
-    the summation (summation); p (N,) [Pa]; n_fluid_neighbours (N,) fluid neighbours inside
-    the support, self excluded; shift (N, d) the particle shift of Sun et al. (2017) [m]
-    (only with phys.use_shifting).
-    """
+def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho, rho_new,
+                  n_fluid_neighbours, shift, first, last):
+    """The sums over neighbours of fluid particles first..last-1: the continuity rate into
+    drho or the summation into rho_new, the fluid neighbour counts, the shift. Each writes
+    only its own entries of the outputs."""
     dim = x.shape[1]
     cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
     rab = np.empty(dim)
     support2 = phys.support * phys.support
     periodic = grid.periodic
     box_length = grid.box_length
-    n = x.shape[0]
-    rho_new = np.empty(n) if phys.summation else rho
     diffusion = phys.delta * phys.h * phys.c0
     gradient_c = np.zeros(dim)
-    for a in range(n):
+    for a in range(first, last):
         if kind[a] != FLUID or cell_of[a] < 0:
             continue
         # Summation: rho_a = sum_b m_b W_ab, self included (Monaghan 1992).
@@ -97,7 +85,37 @@ def compute_density_pressure(
             rho_new[a] = rho_sum
         else:
             drho[a] = rate
-    for a in range(n):
+
+
+@njit(cache=True)
+def compute_density_pressure(
+    x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, density_step, drho, p,
+    n_fluid_neighbours, shift, blocks,
+):
+    """Density and pressure of every fluid particle.
+
+    Inputs: x, v (N, d); rho, m (N,); kind (N,); the table (grid, head, next_in_cell,
+    cell_of); phys; density_step [s], the part of the step the new continuity rate still
+    has to carry the density (dt/2 after velocity Verlet's drift, 0 otherwise), applied
+    before the pressure so that the force sees p(rho) at the positions' time level;
+    blocks (B + 1,), the particle loop cut into B blocks of indices blocks[j]..blocks[j+1]
+    ([0, N] here: one block).
+    Outputs: drho (N,) the continuity rate [kg/m^3/s] (continuity), or rho overwritten by
+    the summation (summation); p (N,) [Pa]; n_fluid_neighbours (N,) fluid neighbours inside
+    the support, self excluded; shift (N, d) the particle shift of Sun et al. (2017) [m]
+    (only with phys.use_shifting).
+
+    Compiled as here, prange is range and the stage is serial. Each particle's sums touch
+    only its own outputs, so reference/parallel.py compiles this same function with
+    parallel=True, where prange hands the blocks (and the particles of the pressure loop)
+    to threads, with the same result to the bit.
+    """
+    n = x.shape[0]
+    rho_new = np.empty(n) if phys.summation else rho
+    for block in prange(blocks.shape[0] - 1):
+        density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
+                      rho_new, n_fluid_neighbours, shift, blocks[block], blocks[block + 1])
+    for a in prange(n):
         if kind[a] == FLUID and cell_of[a] >= 0:
             if phys.summation:
                 rho[a] = rho_new[a]

@@ -11,7 +11,7 @@ and the contact with walls and other bodies through the same law in `contact_acc
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..particles import BODY, FLUID, WALL
 from .boundary import boundary_strength
@@ -21,20 +21,13 @@ from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 
 
 @njit(cache=True)
-def compute_force(
+def force_sums(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
+    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, first, last,
 ):
-    """Accelerations from the state.
-
-    Inputs: x, v (N, d); rho, p, m (N,); kind, body_id (N,); the surface frame normal,
-    tangent1, tangent2 (N, d), spacing (N, 2), curved (N,); the table; phys.
-    Outputs: acc (N, d) [m/s^2] (fluid: total; body: reaction of the fluid); contact_acc
-    (N, d) (body: walls and other bodies); visc_max (N,) max_b |h v_ab.r_ab/(r^2+eta^2)|
-    [m/s] for the time step.
-    """
+    """The sums over neighbours of particles first..last-1 (see `compute_force`); each
+    writes only its own entries of the outputs."""
     dim = x.shape[1]
-    n = x.shape[0]
     cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
     rab = np.empty(dim)
     rba = np.empty(dim)
@@ -42,7 +35,7 @@ def compute_force(
     periodic = grid.periodic
     box_length = grid.box_length
     h = phys.h
-    for a in range(n):
+    for a in range(first, last):
         for k in range(dim):
             acc[a, k] = 0.0
             contact_acc[a, k] = 0.0
@@ -128,3 +121,27 @@ def compute_force(
         if is_fluid and phys.use_gravity:
             for k in range(dim):
                 acc[a, k] += phys.gravity[k]
+
+
+@njit(cache=True)
+def compute_force(
+    x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
+    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, blocks,
+):
+    """Accelerations from the state.
+
+    Inputs: x, v (N, d); rho, p, m (N,); kind, body_id (N,); the surface frame normal,
+    tangent1, tangent2 (N, d), spacing (N, 2), curved (N,); the table; phys; blocks
+    (B + 1,), the particle loop cut into B blocks of indices blocks[j]..blocks[j+1] ([0, N]
+    here: one block).
+    Outputs: acc (N, d) [m/s^2] (fluid: total; body: reaction of the fluid); contact_acc
+    (N, d) (body: walls and other bodies); visc_max (N,) max_b |h v_ab.r_ab/(r^2+eta^2)|
+    [m/s] for the time step.
+
+    Compiled as here, prange is range and the stage is serial; reference/parallel.py
+    compiles this same function with parallel=True (see `compute_density_pressure`).
+    """
+    for block in prange(blocks.shape[0] - 1):
+        force_sums(x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
+                   grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
+                   blocks[block], blocks[block + 1])

@@ -1,8 +1,10 @@
-"""Backend choice: 'reference' (Numba, serial, float64), 'gpu' (CuPy), or 'auto'."""
+"""Backend choice: 'reference' (Numba, serial, float64), 'parallel' (the reference's stages
+on every CPU core, same results to the bit), 'gpu' (CuPy), or 'auto' (the GPU when CuPy
+sees one, else the serial reference)."""
 
 from __future__ import annotations
 
-BACKENDS = ("auto", "reference", "gpu")
+BACKENDS = ("auto", "reference", "parallel", "gpu")
 
 
 def gpu_available() -> tuple[bool, str]:
@@ -23,11 +25,15 @@ def gpu_available() -> tuple[bool, str]:
 
 
 def resolve_backend(name: str) -> tuple[str, str]:
-    """The backend that will run and why: ('gpu' | 'reference', reason)."""
+    """The backend that will run and why: ('gpu' | 'reference' | 'parallel', reason)."""
     if name not in BACKENDS:
         raise ValueError(f"backend={name!r} is not valid: expected one of {BACKENDS}")
     if name == "reference":
         return "reference", "asked for"
+    if name == "parallel":
+        import numba
+
+        return "parallel", f"asked for; {numba.get_num_threads()} threads"
     ok, detail = gpu_available()
     if name == "gpu":
         if not ok:
@@ -43,6 +49,10 @@ def make_backend(name: str, particles, bodies, params, plan, domain, precision=N
         from twinsph.gpu.backend import GpuBackend
 
         return GpuBackend(particles, bodies, params, plan, domain, precision)
+    if name == "parallel":
+        from twinsph.reference.parallel import ParallelBackend
+
+        return ParallelBackend(particles, bodies, params, plan, domain, precision)
     from twinsph.reference.backend import ReferenceBackend
 
     return ReferenceBackend(particles, bodies, params, plan, domain, precision)

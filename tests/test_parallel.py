@@ -1,0 +1,89 @@
+"""The multi-core CPU backend ('parallel') runs the reference's own pair stages on several
+threads: the same steps must give the same arrays, bit for bit, as the serial reference,
+whatever the number of threads or blocks the particle loop is cut into."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numba
+import numpy as np
+import pytest
+
+import twinsph
+from twinsph import cases
+from twinsph.particles import BODY, FLUID, WALL
+from twinsph.reference.parallel import ParallelBackend, balanced_blocks
+
+
+def _assert_same_run(ref: twinsph.Simulation, par: twinsph.Simulation) -> None:
+    pr, br = ref.backend.state()
+    pp, bp = par.backend.state()
+    for f in fields(pr):
+        assert np.array_equal(getattr(pr, f.name), getattr(pp, f.name)), f.name
+    for f in fields(br):
+        assert np.array_equal(getattr(br, f.name), getattr(bp, f.name)), f.name
+    rates_ref, rates_par = ref.backend.derivatives(), par.backend.derivatives()
+    for name in rates_ref:
+        assert np.array_equal(rates_ref[name], rates_par[name]), name
+    assert np.array_equal(ref.backend.fluid_neighbour_counts(),
+                          par.backend.fluid_neighbour_counts())
+    assert (ref.t, ref.dt, ref.steps) == (par.t, par.dt, par.steps)
+
+
+SCENES = [
+    # the ball meets the water at once: fluid-body forces and their reactions from step 1
+    ("water-entry", {"dx": 0.11 / 6}, 40),
+    # the box rests on the floor (body-wall contact) while the column collapses
+    ("dam-break-body", {"dx": 0.146 / 8}, 40),
+    # periodic axes, laminar viscosity, particle shifting
+    ("taylor-green", {"dx": 0.1}, 20),
+]
+
+
+@pytest.mark.parametrize("name,params,steps", SCENES, ids=[s[0] for s in SCENES])
+def test_parallel_backend_equals_reference_bit_for_bit(name, params, steps):
+    scene = cases.get(name, dim=2, **params)
+    ref = twinsph.Simulation(scene, backend="reference")
+    par = twinsph.Simulation(scene, backend="parallel")
+    assert isinstance(par.backend, ParallelBackend)
+    for sim in (ref, par):
+        sim.run(1e9, progress=False, max_steps=steps)
+    if name == "water-entry":  # the body really was pushed by the fluid
+        assert np.linalg.norm(ref.backend.bodies.force[0]) > 0
+    _assert_same_run(ref, par)
+
+
+def test_results_do_not_depend_on_how_the_particle_loop_is_cut():
+    """More blocks than threads, and blocks that split a cell's list, change nothing."""
+    scene = cases.get("dam-break-body", dim=2, dx=0.146 / 8)
+    ref = twinsph.Simulation(scene, backend="reference")
+    par = twinsph.Simulation(scene, backend="parallel")
+    par.backend.blocks = balanced_blocks(par.backend.particles.kind, 7)
+    for sim in (ref, par):
+        sim.run(1e9, progress=False, max_steps=15)
+    _assert_same_run(ref, par)
+
+
+def test_balanced_blocks_share_the_working_particles_evenly():
+    kind = np.full(1000, WALL, np.int8)
+    kind[:700] = FLUID
+    kind[900:950] = BODY
+    blocks = balanced_blocks(kind, 4)
+    assert blocks[0] == 0 and blocks[-1] == kind.size
+    assert np.all(np.diff(blocks) >= 0)
+    busy = [int(np.count_nonzero(kind[lo:hi] != WALL)) for lo, hi in zip(blocks[:-1], blocks[1:],
+                                                                         strict=True)]
+    assert sum(busy) == 750
+    assert max(busy) - min(busy) <= 1, busy
+
+
+def test_thread_count_is_checked():
+    scene = cases.get("taylor-green", dim=2, dx=0.1)
+    sim = twinsph.Simulation(scene, backend="reference")
+    particles, bodies = sim.backend.state()
+    args = (particles, bodies, sim.params, sim.plan, sim.domain)
+    with pytest.raises(ValueError, match="threads=0"):
+        ParallelBackend(*args, threads=0)
+    with pytest.raises(ValueError, match="threads="):
+        ParallelBackend(*args, threads=numba.config.NUMBA_NUM_THREADS + 1)
