@@ -300,8 +300,11 @@ def write_report(rows, extra, cfl, out_dir: Path, backend: str, command: str,
                      f"{_fmt(r.max_density_deviation)} | {_fmt(r.energy_drift)} | "
                      f"{_fmt(r.energy_gain_max)} | {r.lost} | {v} | {_fmt(r.wall_time)} |")
     if cfl:
+        tried = sorted({float(r.setting.rsplit("CFL ", 1)[1]) for r in rows if r.group == "cfl"})
         lines += ["", "Largest stable CFL (dam break to t sqrt(g/H) = 5, every smaller CFL "
-                  "tried also stable): " + "; ".join(f"{k} {_fmt(v)}" for k, v in cfl.items())]
+                  f"tried also stable; tried {', '.join(f'{c:g}' for c in tried)}, and the "
+                  "scene accepts CFL <= 1): "
+                  + "; ".join(f"{k} {_fmt(v)}" for k, v in cfl.items())]
     if extra:
         lines += ["", "float32 against float64:", ""]
         for item in extra:

@@ -99,12 +99,16 @@ def _fmt(v) -> str:
 
 
 def write_outputs(vcase, points, rec, stem: Path, figure: Path, command: str, backend: str,
-                  device: str, t_end: float) -> None:
+                  device: str, t_end: float, date: str | None = None,
+                  commit: str | None = None) -> None:
+    """The table, the JSON and the Pareto figure (`date`, `commit` of the runs: today's and
+    the checkout's unless given)."""
     stem.parent.mkdir(parents=True, exist_ok=True)
+    date, commit = date or _dt.date.today().isoformat(), commit or git_commit()
     front = set(pareto_front([p["wall_time"] for p in points], [p["error"] for p in points]))
     lines = [f"# Run time against error: {vcase.name} ({backend})", "",
-             f"Command: `{command}`  ", f"Date: {_dt.date.today().isoformat()}; git commit "
-             f"{git_commit()}; device: {device}.  ",
+             f"Command: `{command}`  ", f"Date: {date}; git commit {commit}; device: "
+             f"{device}.  ",
              f"Error: `{vcase.primary}` at the data's times, over a run of {t_end:.4g} s "
              f"simulated. Wall time: the time loop (set-up and compilation excluded). "
              "'*': on the Pareto front.", ""]
@@ -122,12 +126,29 @@ def write_outputs(vcase, points, rec, stem: Path, figure: Path, command: str, ba
               f"({rec['why']}).", ""]
     stem.with_suffix(".md").write_text("\n".join(lines) + "\n")
     stem.with_suffix(".json").write_text(json.dumps(
-        {"case": vcase.name, "command": command, "date": _dt.date.today().isoformat(),
-         "commit": git_commit(), "backend": backend, "device": device, "t_end": t_end,
+        {"case": vcase.name, "command": command, "date": date, "commit": commit,
+         "backend": backend, "device": device, "t_end": t_end,
          "error": vcase.primary, "points": points, "recommended": rec}, indent=1))
+    shown, title = figure_points(vcase, stem, backend, points, device, t_end)
+    plot_pareto(shown, figure, title, vcase.primary)
+
+
+def figure_points(vcase, stem: Path, backend: str, points, device: str, t_end: float):
+    """The figure shows this sweep and, if its JSON is beside it, the other backend's (the
+    groups prefixed by backend), with one Pareto front over both: (points, title)."""
+    other = "gpu" if backend == "reference" else "reference"
+    other_json = stem.with_name(f"sweep-{vcase.name}-{other}.json")
     where = "reference backend (CPU), coarse" if backend == "reference" else f"GPU ({device})"
-    plot_pareto(points, figure, f"{vcase.name}: error against wall time, {where}; "
-                f"{t_end:.3g} s simulated", vcase.primary)
+    if not other_json.is_file():
+        return points, f"{vcase.name}: error against wall time, {where}; " \
+            f"{t_end:.3g} s simulated"
+    saved = json.loads(other_json.read_text())
+    both = [{**p, "group": f"{backend}: {p['group']}"} for p in points]
+    both += [{**p, "group": f"{other}: {p['group']}"} for p in saved["points"]]
+    devices = {backend: device, other: saved.get("device", other)}
+    return both, (f"{vcase.name}: error against wall time; reference = "
+                        f"{devices['reference']}, gpu = {devices['gpu']}; {t_end:.3g} s "
+                        "simulated")
 
 
 def main(argv=None) -> int:
@@ -156,7 +177,8 @@ def main(argv=None) -> int:
     if args.plot_only:
         saved = json.loads(stem.with_suffix(".json").read_text())
         write_outputs(vcase, saved["points"], saved["recommended"], stem, figure,
-                      saved["command"], saved["backend"], saved["device"], saved["t_end"])
+                      saved["command"], saved["backend"], saved["device"], saved["t_end"],
+                      saved["date"], saved["commit"])
         print(f"redrew {figure} and {stem}.md")
         return 0
     try:

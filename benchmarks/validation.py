@@ -72,15 +72,18 @@ def _fmt(value) -> str:
     return str(value)
 
 
-def write_tables(vcase, records, stem: Path, command: str) -> None:
-    """The markdown table (one per series and data set), a CSV and the JSON of all runs."""
+def write_tables(vcase, records, stem: Path, command: str, date: str | None = None,
+                 commit: str | None = None) -> None:
+    """The markdown table (one per series and data set), a CSV and the JSON of all runs
+    (`date` and `commit` of the runs: today's and the checkout's unless given)."""
     stem.parent.mkdir(parents=True, exist_ok=True)
+    date, commit = date or _dt.date.today().isoformat(), commit or git_commit()
     first = records[0]
     lines = [
         f"# Validation: {vcase.name} ({first.backend}, {first.precision})",
         "",
         f"Command: `{command}`  ",
-        f"Date: {_dt.date.today().isoformat()}; git commit {git_commit()}; device: "
+        f"Date: {date}; git commit {commit}; device: "
         f"{first.device or first.backend}.  ",
         f"Scheme: the `{vcase.case}` case's defaults"
         + (f" with {vcase.scheme}" if vcase.scheme else "")
@@ -116,6 +119,14 @@ def write_tables(vcase, records, stem: Path, command: str) -> None:
                 pair = ", ".join(_fmt(p) for p in orders["pairwise"])
                 lines.append(f"Observed order of `{k.rpartition(': ')[2]}`: "
                              f"{pair} (successive pairs); fit {_fmt(orders['fit'])}.  ")
+    finest = next((r for r in reversed(records) if r.metrics), None)
+    if vcase.targets and finest is not None:
+        lines += ["", f"Targets of issue 4 (at the finest resolution here, "
+                  f"{vcase.length_label}/dx = {finest.resolution}):"]
+        for metric, limit in vcase.targets:
+            value = finest.metrics.get(metric, math.nan)
+            verdict = "met" if value <= limit else "not met"
+            lines.append(f"- `{metric}` <= {limit:g}: {_fmt(value)}, {verdict}")
     data_notes = sorted({(ref.label, ref.data, ref.scored) for ref in vcase.references})
     if data_notes:
         lines += ["", "Data (twinsph/data):"]
@@ -130,8 +141,8 @@ def write_tables(vcase, records, stem: Path, command: str) -> None:
             writer.writerow([r.resolution, r.dx, r.particles, r.steps, r.wall_time,
                              r.fault or "", *(r.metrics.get(k, math.nan) for k in keys)])
     stem.with_suffix(".json").write_text(json.dumps(
-        {"case": vcase.name, "command": command, "date": _dt.date.today().isoformat(),
-         "commit": git_commit(), "runs": [r.to_json() for r in records]}, indent=1))
+        {"case": vcase.name, "command": command, "date": date, "commit": commit,
+         "runs": [r.to_json() for r in records]}, indent=1))
 
 
 def figure_title(vcase, records) -> str:
@@ -152,7 +163,7 @@ def run_case(name, args, command) -> list[RunRecord]:
     if args.plot_only:
         saved = json.loads(stem.with_suffix(".json").read_text())
         records = [RunRecord.from_json(r) for r in saved["runs"]]
-        write_tables(vcase, records, stem, saved["command"])
+        write_tables(vcase, records, stem, saved["command"], saved["date"], saved["commit"])
         plot_validation(vcase, records, figure, figure_title(vcase, records))
         print(f"{vcase.name}: redrew {figure} and {stem}.md from {stem}.json")
         return records

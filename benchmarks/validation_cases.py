@@ -99,6 +99,7 @@ class ValidationCase:
     plot_labels: dict = field(default_factory=dict)  # series -> (x label, y label)
     sweep_t_end: float | None = None  # the sweep's simulated time [s] (default t_end)
     sweep_skip: tuple = ()  # sweep options that do not apply to the case
+    targets: tuple = ()  # (metric, largest allowed value) of issue 4, at the finest resolution
 
     def dx(self, resolution: int) -> float:
         return self.length / resolution
@@ -201,6 +202,8 @@ def dam_break_n2() -> DamBreak:
                       "M&M table a=2.25in", t_below=6.0),
         ),
         primary="front vs M&M table a=2.25in: Z",
+        targets=(("front vs M&M table a=2.25in: Z", 0.05),
+                 ("front vs M&M digitised a=1.125in: Z", 0.05)),
         sweep_t_end=3.7 / math.sqrt(2.0 * G / a),  # the front data (T <= 3.6) only
         plot_labels={"front": ("T = t sqrt(2g/a)", "Z = x/a"),
                      "height": ("tau = t sqrt(g/a)", "eta = h/(2a)")},
@@ -339,6 +342,7 @@ def hydrostatic() -> Hydrostatic:
         t_end=10.0,
         resolutions={"reference": (10, 15, 20), "gpu": (16, 32, 64)},
         primary="all probes: error at t_end",
+        targets=(("bottom probes: error at t_end", 0.01), ("particles lost", 0.0)),
         sweep_t_end=2.0,  # the sweep scores the probes at 2 s, not 10 s
         sample_count=200,
         plot_labels={"probe": ("t [s]", "p / (rho0 g H)")},
@@ -388,6 +392,7 @@ def taylor_green() -> TaylorGreen:
         t_end=2.0,
         resolutions={"reference": (20, 30, 40), "gpu": (50, 100, 200)},
         primary="decay rate: relative error",
+        targets=(("decay rate: relative error", 0.02),),
         sweep_skip=("alpha",),  # laminar viscosity; alpha is 0
         sample_count=200,
         plot_labels={"amplitude": ("t U/L", "U(t)/U")},
@@ -424,6 +429,7 @@ def water_entry() -> WaterEntry:
                       "Y", "Greenhow & Lin (experiment)"),
         ),
         primary="penetration vs Greenhow & Lin (experiment): error",
+        targets=(("penetration vs Greenhow & Lin (experiment): error", 0.10),),
         sample_count=300,
         plot_labels={"penetration": ("T = t sqrt(g/D)", "Y = (y0 - y)/D")},
     )

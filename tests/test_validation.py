@@ -135,3 +135,41 @@ def test_gpu_dam_break_front_matches_the_reference_in_float32():
     z_ref, z_gpu = ref.series["front"].y, gpu.series["front"].y
     n = min(len(z_ref), len(z_gpu))
     assert np.max(np.abs(z_ref[:n] - z_gpu[:n])) * a < 0.05 * dx
+
+
+def test_sweep_changes_one_option_at_a_time_around_the_default():
+    from benchmarks import sweep
+
+    vcase = validation_cases.get("taylor-green")
+    runs = sweep.plan(vcase, "reference", [20, 30, 40], 30, ["float64"], None)
+    resolution_runs = [r for r in runs if r["group"].startswith("resolution")]
+    variants = [r for r in runs if not r["group"].startswith("resolution")]
+    assert [r["resolution"] for r in resolution_runs] == [20, 30, 40]
+    assert all(r["overrides"] == {} for r in resolution_runs)
+    assert all(len(r["overrides"]) == 1 and r["resolution"] == 30 for r in variants)
+    assert not any("alpha" in r["overrides"] for r in variants)  # laminar case: alpha is 0
+
+
+def test_sweep_recommends_the_lowest_error_within_the_wall_time_allowance():
+    from benchmarks import sweep
+
+    vcase = validation_cases.get("dam-break")
+
+    def point(label, overrides, wall, error):
+        return {"label": label, "overrides": overrides, "wall_time": wall, "error": error,
+                "resolution": 15, "precision": "float64"}
+
+    points = [point("default", {}, 1.0, 0.12), point("cheap", {"cfl": 0.4}, 0.5, 0.11),
+              point("best but slow", {"cfl": 0.1}, 2.0, 0.05)]
+    rec = sweep.recommend(vcase, points, 15, "float64")
+    assert rec["setting"] == "cheap" and rec["overrides"] == {"cfl": 0.4}
+
+
+def test_sweep_command_writes_table_and_pareto_figure(tmp_path):
+    from benchmarks import sweep
+
+    sweep.main(["dam-break", "--resolutions", "6,8", "--only", "cfl", "--out", str(tmp_path),
+                "--figures", str(tmp_path)])
+    table = (tmp_path / "sweep-dam-break-reference.md").read_text()
+    assert "Recommended setting for dam-break" in table and "CFL 0.4" in table
+    assert (tmp_path / "pareto-dam-break.png").stat().st_size > 10_000
