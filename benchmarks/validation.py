@@ -5,7 +5,8 @@
         [--t-end T] [--dry-run] [--plot-only]
 
 CASE is one of `benchmarks.validation_cases.CASES` (dam-break, dam-break-square, buchner,
-hydrostatic, taylor-green, water-entry) or 'all'. Writes
+hydrostatic, taylor-green, water-entry), 'all', or 'summary' (rewrites
+validation-summary-<backend>-<precision>.md from the saved runs; 'all' writes it too). Writes
 benchmarks/results/validation-<case>-<backend>-<precision>.{md,csv,json} (the table, one row
 per resolution, and the observed order of convergence of each error) and
 docs/figures/validation-<case>.png (simulation against the data at every resolution).
@@ -193,10 +194,46 @@ def run_case(name, args, command) -> list[RunRecord]:
     return records
 
 
+def write_summary(out: Path, backend: str, precision: str) -> Path | None:
+    """One table over the cases saved in `out` for this backend and precision: each case's
+    main error and its targets at every resolution, with the observed order."""
+    lines = [f"# Validation summary ({backend}, {precision})", "",
+             "Each row: a case's error as `python -m benchmarks.validation CASE` measured it "
+             "(see validation-CASE-*.md for every measure, its data and command).", "",
+             "| case | measure | resolutions | error at each resolution | observed order (fit) "
+             "| target | at the finest |", "|---|---|---|---|---|---|---|"]
+    found = False
+    for name, vcase in validation_cases.CASES.items():
+        path = out / f"validation-{name}-{backend}-{precision}.json"
+        if not path.is_file():
+            continue
+        found = True
+        records = [RunRecord.from_json(r) for r in json.loads(path.read_text())["runs"]]
+        done = [r for r in records if r.metrics]
+        limits = dict(vcase.targets)
+        for metric in dict.fromkeys([vcase.primary, *limits]):
+            values = [r.metrics.get(metric, math.nan) for r in done]
+            order = observed_orders([r.dx for r in done], values)["fit"] \
+                if has_order(metric) else math.nan
+            limit = limits.get(metric)
+            verdict = "" if limit is None or not values else \
+                ("met" if values[-1] <= limit else "not met")
+            lines.append(f"| {name} | {metric} | "
+                         + ", ".join(str(r.resolution) for r in done) + " | "
+                         + ", ".join(_fmt(v) for v in values) + f" | {_fmt(order)} | "
+                         + ("" if limit is None else f"<= {limit:g}") + f" | {verdict} |")
+    if not found:
+        return None
+    path = out / f"validation-summary-{backend}-{precision}.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.validation",
                                      description=__doc__.split("\n\n")[0])
-    parser.add_argument("case", choices=[*validation_cases.CASES, "all"])
+    parser.add_argument("case", choices=[*validation_cases.CASES, "all", "summary"],
+                        help="a case, 'all', or 'summary' (the table over the saved cases)")
     parser.add_argument("--backend", choices=("reference", "gpu"), default="reference")
     parser.add_argument("--precision", choices=("float32", "float64"))
     parser.add_argument("--resolutions", help="comma-separated spacings across the case's "
@@ -212,12 +249,20 @@ def main(argv=None) -> int:
         parser.error("--precision float32 is not valid with --backend reference (float64 only)")
     command = "python -m benchmarks.validation " + " ".join(argv if argv is not None
                                                             else sys.argv[1:])
+    if args.case == "summary":
+        path = write_summary(Path(args.out), args.backend,
+                             args.precision or default_precision(args.backend))
+        print(f"wrote {path}" if path else f"no saved validation runs in {args.out}")
+        return 0
     names = list(validation_cases.CASES) if args.case == "all" else [args.case]
     try:
         for name in names:
             run_case(name, args, command)
     except ValueError as error:
         parser.error(str(error))
+    if args.case == "all" and not args.dry_run:
+        precision = args.precision or default_precision(args.backend)
+        print(f"wrote {write_summary(Path(args.out), args.backend, precision)}")
     return 0
 
 

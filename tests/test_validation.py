@@ -101,6 +101,9 @@ def test_validation_command_writes_table_csv_json_and_figure(tmp_path):
     assert (figures / "validation-taylor-green.png").stat().st_size > 10_000
     validation.main(["taylor-green", "--plot-only", "--out", str(out), "--figures",
                      str(figures)])  # redraws from the JSON
+    validation.main(["summary", "--out", str(out)])
+    summary = (out / "validation-summary-reference-float64.md").read_text()
+    assert "| taylor-green | decay rate: relative error | 12, 14, 16 |" in summary
 
 
 def test_validation_dry_run_estimates_without_running(capsys):
