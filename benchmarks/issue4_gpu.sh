@@ -7,10 +7,12 @@
 #   ISSUE4_PARTS="validation" bash benchmarks/issue4_gpu.sh
 #   ISSUE4_CASES="dam-break taylor-green" ISSUE4_PARTS=validation bash benchmarks/issue4_gpu.sh
 #
-# Estimated H100 time (benchmarks/cost.py; float32, ~0.3 ms per step floor): GPU tests of
+# Estimated H100 time (benchmarks/cost.py; float32, ~0.3 ms per step floor), plus ~2 s of
+# kernel compilation per new scheme configuration on a fresh machine: GPU tests of
 # test_validation/test_stress ~15 s; validation of the six cases at their GPU resolutions
 # ~160 s (hydrostatic 16/32/64 for 10 s alone ~60 s); stress ~90 s; the dam-break sweep
-# (float32 and float64) ~75 s. `python -m benchmarks.X ... --dry-run` prints each part's
+# (float32 and float64) ~75 s. Two calls keep each well under 10 minutes:
+#   ISSUE4_PARTS="tests validation" ...   then   ISSUE4_PARTS="stress sweep" ... `python -m benchmarks.X ... --dry-run` prints each part's
 # runs and estimate without running. The results (tables, JSON, figures) are packed into
 # $OUT/issue4_results.tar.gz (benchmarks/results/..., docs/figures/...), the log into
 # $OUT/issue4.log; unpack at the repository root to commit them.
@@ -40,11 +42,15 @@ for part in $PARTS; do
             python -m benchmarks.validation "$c" --backend gpu \
                 --out "$SCRATCH/benchmarks/results" --figures "$SCRATCH/docs/figures" 2>&1 \
                 | tee -a "$LOG" || status=1
-        done ;;
+        done
+        python -m benchmarks.validation summary --backend gpu --out "$SCRATCH/benchmarks/results" \
+            2>&1 | tee -a "$LOG" ;;
     stress)
         python -m benchmarks.stress --backend gpu --out "$SCRATCH/benchmarks/results" 2>&1 \
             | tee -a "$LOG" || status=1 ;;
     sweep)
+        # the reference's sweep beside it, so that the Pareto figure shows both backends
+        cp benchmarks/results/sweep-*-reference.json "$SCRATCH/benchmarks/results/" 2>/dev/null
         for c in $SWEEPS; do
             python -m benchmarks.sweep "$c" --backend gpu \
                 --out "$SCRATCH/benchmarks/results" --figures "$SCRATCH/docs/figures" 2>&1 \
