@@ -126,6 +126,14 @@ def plot_pareto(points, path: Path, title: str, error_name: str) -> Path:
         ax.plot(wall[front], err[front], "k--", lw=1.0, label="Pareto front", zorder=2)
         ax.scatter(wall[front], err[front], facecolors="none", edgecolors="k", s=70, zorder=4)
     ax.set(xscale="log", yscale="log", xlabel="wall time [s]", ylabel=error_name, title=title)
+    failed = [k for k in range(len(points)) if not np.isfinite(err[k]) and np.isfinite(wall[k])]
+    if failed:  # runs stopped by a fault: crosses on the top edge at their wall time
+        edge = matplotlib.transforms.blended_transform_factory(ax.transData, ax.transAxes)
+        ax.plot(wall[failed], np.full(len(failed), 0.98), "rx", transform=edge,
+                label="stopped on a fault (no error)", clip_on=False)
+        for k in failed:
+            ax.annotate(points[k]["label"], (wall[k], 0.98), xycoords=edge, fontsize=6,
+                        color="r", xytext=(3, -8), textcoords="offset points")
     ax.title.set_fontsize(9)
     ax.legend(fontsize=7)
     fig.tight_layout()
