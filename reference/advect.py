@@ -39,10 +39,11 @@ PHASES = {
 
 @njit(cache=True)
 def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting, shift, max_move,
-           x_start, v_start, rho_start):
-    """Move fluid particles through one phase of the integrator; returns the lowest index of
-    a fluid particle that moved more than `max_move` [m] (one cell) in this phase, or -1.
-    (The lowest index, not the largest move: the GPU's atomicMin gives the same one.)
+           x_start, v_start, rho_start, rank):
+    """Move fluid particles through one phase of the integrator; returns the slot of the
+    fluid particle of lowest rank (original index; rank (N,) is the identity unless the
+    particles were reordered) that moved more than `max_move` [m] (one cell) in this phase,
+    or -1. (The lowest index, not the largest move: the GPU's atomicMin gives the same one.)
 
     x, v (N, d), rho (N,) are updated in place; acc (N, d), drho (N,) are the last
     evaluation; `damping` multiplies the velocity after each kick or correction (1: none;
@@ -95,7 +96,7 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
                 move2 += step * step
             if continuity:
                 rho[a] = 2.0 * (rho_start[a] + half * drho[a]) - rho_start[a]
-        if move2 > max_move2 and first_far < 0:
+        if move2 > max_move2 and (first_far < 0 or rank[a] < rank[first_far]):
             first_far = a
     return first_far
 

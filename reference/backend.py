@@ -64,6 +64,9 @@ class ReferenceBackend:
         self.lost = 0
         self.fault = (NO_FAULT, -1)
         self.blocks = np.array([0, n], np.int64)  # the pair stages' particle loop: one block
+        # original index of the particle in each storage slot: the identity here, always
+        # (reference/parallel.py reorders the particles by cell); faults name this index
+        self.rank = np.arange(n, dtype=np.int64)
 
     # ------------------------------------------------------------------ stages
     def build_table(self) -> None:
@@ -99,9 +102,9 @@ class ReferenceBackend:
         first_far = advect_module.advect(
             PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
             not self.phys.summation, damping, self.phys.use_shifting, self.shift,
-            self.grid.cell_size.min(), self.x_start, self.v_start, self.rho_start)
+            self.grid.cell_size.min(), self.x_start, self.v_start, self.rho_start, self.rank)
         if first_far >= 0 and self.fault[0] == NO_FAULT:
-            self.fault = (MOVED_TOO_FAR, int(first_far))
+            self.fault = (MOVED_TOO_FAR, int(self.rank[first_far]))
 
     def move_body(self, phase: str, dt: float) -> None:
         pt, bd = self.particles, self.bodies
@@ -131,9 +134,9 @@ class ReferenceBackend:
         """(code, particle) of the step's fault, or (NO_FAULT, -1). Among several faults of
         one step, the lowest particle index, then the lowest code: the GPU's rule."""
         pt = self.particles
-        code, particle = first_fault(pt.x, pt.v, pt.rho, pt.kind, self.cell_of,
-                                     self.params.rho0, self.params.density_band)
-        faults = [(particle, code)] if code != NO_FAULT else []
+        code, slot = first_fault(pt.x, pt.v, pt.rho, pt.kind, self.cell_of,
+                                 self.params.rho0, self.params.density_band, self.rank)
+        faults = [(int(self.rank[slot]), code)] if code != NO_FAULT else []
         if self.fault[0] != NO_FAULT:
             faults.append((self.fault[1], self.fault[0]))
         if faults:

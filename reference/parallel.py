@@ -12,7 +12,10 @@ the number of threads. The per-body force and torque sums stay in `move_body`, s
 particle order.
 
 The blocks are contiguous index ranges holding equal numbers of particles that take part
-in the pair stages (fluid and body particles; walls do no work as the particle a).
+in the pair stages (fluid and body particles; walls do no work as the particle a). Every
+few steps the particles are re-stored in cell order (ParallelBackend.reorder), so that a
+thread's neighbours stay near each other in memory however the flow mixes them; the
+linked lists keep the original index order, so the sums, and the results, do not change.
 The other stages (building the linked lists, advect, move_body, the time step and the
 watch) are O(N) and light; they run serially, as in the reference.
 
@@ -23,14 +26,18 @@ environment variable NUMBA_NUM_THREADS; by default every core).
 from __future__ import annotations
 
 import types
+from dataclasses import fields
 
 import numba
 import numpy as np
 from numba import njit
 
-from ..particles import BODY, FLUID
+from ..particles import BODY, FLUID, Bodies, Particles
 from . import density, force
 from .backend import ReferenceBackend
+from .periodic import wrap_into_box
+from .table import build_table_in_rank_order
+from .watch import drop_outside
 
 
 def parallel_twin(dispatcher):
@@ -64,12 +71,23 @@ def balanced_blocks(kind: np.ndarray, n_blocks: int) -> np.ndarray:
 
 
 class ParallelBackend(ReferenceBackend):
-    """ReferenceBackend with the two pair stages on several threads; identical results."""
+    """ReferenceBackend with the two pair stages on several threads, and the particles
+    stored in cell order; results identical to the reference's, bit for bit.
+
+    Every `reorder_interval` table builds the particles are re-stored in the order of their
+    cells (ties by original index), so that the neighbours a thread reads lie near each
+    other in memory: once a flow has mixed the particles, the passes read memory at random
+    and slow down several times (benchmarks/NOTES.md). The lists are linked in ascending
+    original index (`build_table_in_rank_order`), so every sum keeps the reference's order.
+    Body particles keep their slots, so `move_body` sums them in the reference's order.
+    `self.rank[slot]` is the original index of the particle in a slot; everything the driver
+    reads (state, derivatives, neighbour counts and pairs, faults) is in original order.
+    """
 
     name = "parallel"
 
     def __init__(self, particles, bodies, params, plan, domain, precision=None,
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, reorder_interval: int = 20) -> None:
         super().__init__(particles, bodies, params, plan, domain, precision)
         available = numba.config.NUMBA_NUM_THREADS
         if threads is None:
@@ -77,15 +95,62 @@ class ParallelBackend(ReferenceBackend):
         if not (isinstance(threads, int) and 1 <= threads <= available):
             raise ValueError(f"threads={threads!r} is not valid: expected an integer from 1 "
                              f"to {available} (NUMBA_NUM_THREADS)")
+        if not (isinstance(reorder_interval, int) and reorder_interval >= 0):
+            raise ValueError(f"reorder_interval={reorder_interval!r} is not valid: expected "
+                             "an integer >= 0 (table builds between reorders; 0: never)")
         self.threads = threads
+        self.reorder_interval = reorder_interval
         self.device = f"CPU, {threads} threads (Numba parallel)"
         self.blocks = balanced_blocks(self.particles.kind, threads)
+        self.slot_of = np.arange(self.particles.n, dtype=np.int64)  # inverse of rank
+        self.builds = 0
 
+    # ------------------------------------------------------------------ storage order
+    def _per_particle_arrays(self):
+        """Every array with one row per storage slot, to be permuted together."""
+        arrays = [getattr(self.particles, f) for f in _PARTICLE_FIELDS]
+        arrays += [getattr(self.bodies, f) for f in _BODY_PARTICLE_FIELDS]
+        arrays += [self.drho, self.acc, self.contact_acc, self.visc_max,
+                   self.n_fluid_neighbours, self.x_start, self.v_start, self.rho_start,
+                   self.cell_of]
+        if self.shift.shape[0] == self.particles.n:
+            arrays.append(self.shift)
+        return arrays
+
+    def reorder(self) -> None:
+        """Re-store the particles in the order of their cells at the last build (ties by
+        original index; particles outside the grid last); body particles stay put."""
+        kind = self.particles.kind
+        movable = np.flatnonzero(kind != BODY)
+        cell = self.cell_of[movable]
+        cell = np.where(cell < 0, np.iinfo(np.int64).max, cell)
+        source = np.arange(kind.shape[0])  # new slot s takes the particle of slot source[s]
+        source[movable] = movable[np.lexsort((self.rank[movable], cell))]
+        for array in self._per_particle_arrays():
+            array[...] = array[source]
+        self.rank = self.rank[source]
+        self.slot_of[self.rank] = np.arange(kind.shape[0])
+        self.blocks = balanced_blocks(kind, self.threads)
+
+    def in_original_order(self, array: np.ndarray) -> np.ndarray:
+        """A copy of a per-slot array with its rows in original particle order."""
+        return array[self.slot_of]
+
+    # ------------------------------------------------------------------ stages
     def build_table(self) -> None:
-        lost_before = self.lost
-        super().build_table()
-        if self.lost != lost_before:  # dropped particles no longer take work
-            self.blocks = balanced_blocks(self.particles.kind, self.threads)
+        if self.reorder_interval and self.builds and self.builds % self.reorder_interval == 0:
+            self.reorder()
+        self.builds += 1
+        pt = self.particles
+        if self.grid.periodic.any():
+            wrap_into_box(pt.x, self.grid.periodic, self.grid.lo, self.grid.box_length)
+        outside = build_table_in_rank_order(pt.x, pt.kind, self.grid, self.head,
+                                            self.next_in_cell, self.cell_of, self.slot_of)
+        if outside and self.params.on_leave == "drop":
+            dropped = drop_outside(pt.x, pt.v, pt.kind, self.cell_of)
+            if dropped:  # dropped particles no longer take work
+                self.lost += dropped
+                self.blocks = balanced_blocks(pt.kind, self.threads)
 
     def _threads(self):
         numba.set_num_threads(self.threads)
@@ -105,3 +170,35 @@ class ParallelBackend(ReferenceBackend):
                       pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
                       self.next_in_cell, self.cell_of, self.phys, self.acc,
                       self.contact_acc, self.visc_max, self.blocks)
+
+    # ------------------------------------------------------------------ the driver's view
+    def state(self) -> tuple[Particles, Bodies]:
+        particles = Particles(**{f: self.in_original_order(getattr(self.particles, f))
+                                 for f in _PARTICLE_FIELDS})
+        return particles, self.bodies_state()
+
+    def bodies_state(self) -> Bodies:
+        bodies = self.bodies.copy()
+        for f in _BODY_PARTICLE_FIELDS:
+            setattr(bodies, f, self.in_original_order(getattr(bodies, f)))
+        return bodies
+
+    def fluid_neighbour_counts(self) -> np.ndarray:
+        return self.in_original_order(self.n_fluid_neighbours)
+
+    def derivatives(self) -> dict[str, np.ndarray]:
+        return {k: self.in_original_order(v) for k, v in super().derivatives().items()}
+
+    def restart_state(self) -> dict[str, np.ndarray]:
+        saved = super().restart_state()  # its derivatives come from self.derivatives()
+        saved["n_fluid_neighbours"] = self.in_original_order(self.n_fluid_neighbours)
+        if self.shift.shape[0] == self.particles.n:
+            saved["shift"] = self.in_original_order(self.shift)
+        return saved
+
+    def neighbour_pairs(self) -> np.ndarray:
+        return self.rank[super().neighbour_pairs()]
+
+
+_PARTICLE_FIELDS = tuple(f.name for f in fields(Particles))
+_BODY_PARTICLE_FIELDS = ("offset", "offset_normal", "offset_tangent1", "offset_tangent2")

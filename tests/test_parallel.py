@@ -65,6 +65,53 @@ def test_results_do_not_depend_on_how_the_particle_loop_is_cut():
     _assert_same_run(ref, par)
 
 
+def _shuffle_storage(backend: ParallelBackend, seed: int) -> None:
+    """Store the particles in a random order (as a long, mixing run would leave them)."""
+    backend.cell_of[...] = np.random.default_rng(seed).permutation(backend.cell_of.size)
+    backend.reorder()  # sorts by that key: a random permutation (bodies stay put)
+    backend.build_table()  # the lists of the new slots (the driver reorders only in there)
+
+
+@pytest.mark.parametrize("integrator", ["verlet", "predictor-corrector"])
+def test_any_storage_order_gives_the_reference_results(integrator):
+    """Particles re-stored at random, then reordered by cell every 3 table builds (also
+    between the predictor and the corrector): the same arrays as the reference, in the
+    reference's order, and the neighbour pairs named by original index."""
+    scene = cases.get("water-entry", dim=2, dx=0.11 / 6, integrator=integrator)
+    ref = twinsph.Simulation(scene, backend="reference")
+    par = twinsph.Simulation(scene, backend="parallel")
+    par.backend.reorder_interval = 3
+    _shuffle_storage(par.backend, seed=3)
+    assert not np.array_equal(par.backend.rank, np.arange(par.backend.rank.size))
+    for sim in (ref, par):
+        sim.run(1e9, progress=False, max_steps=25)
+    _assert_same_run(ref, par)
+    assert par.backend.builds > 3 * 3
+    ref_pairs = {tuple(p) for p in ref.backend.neighbour_pairs().tolist()}
+    assert {tuple(p) for p in par.backend.neighbour_pairs().tolist()} == ref_pairs
+    saved_ref, saved_par = ref.backend.restart_state(), par.backend.restart_state()
+    for name in saved_ref:
+        assert np.array_equal(saved_ref[name], saved_par[name]), name
+
+
+def test_a_fault_names_the_particle_by_its_original_index():
+    scene = cases.get("dam-break", dim=2, dx=0.146 / 8)
+    faults = []
+    for backend in ("reference", "parallel"):
+        sim = twinsph.Simulation(scene, backend=backend)
+        if backend == "parallel":
+            _shuffle_storage(sim.backend, seed=5)
+            slot = int(sim.backend.slot_of[11])
+        else:
+            slot = 11
+        sim.backend.particles.rho[slot] = 1700.0
+        with pytest.raises(twinsph.SimulationFault) as caught:
+            sim.run(1.0, progress=False)
+        faults.append(caught.value)
+    assert faults[0].particle == faults[1].particle == 11
+    assert faults[0].code == faults[1].code and faults[0].step == faults[1].step
+
+
 def test_balanced_blocks_share_the_working_particles_evenly():
     kind = np.full(1000, WALL, np.int8)
     kind[:700] = FLUID
@@ -87,3 +134,20 @@ def test_thread_count_is_checked():
         ParallelBackend(*args, threads=0)
     with pytest.raises(ValueError, match="threads="):
         ParallelBackend(*args, threads=numba.config.NUMBA_NUM_THREADS + 1)
+
+
+def test_restart_of_a_reordered_run_ends_bit_identical(tmp_path):
+    from twinsph.checkpoint import write_checkpoint
+
+    scene = cases.get("water-entry", dim=2, dx=0.11 / 6)
+    whole = twinsph.Simulation(scene, backend="parallel")
+    whole.backend.reorder_interval = 4
+    whole.run(1.0, progress=False, max_steps=40)
+    first = twinsph.Simulation(scene, backend="parallel")
+    first.backend.reorder_interval = 4
+    first.run(1.0, progress=False, max_steps=20)
+    path = write_checkpoint(tmp_path / "checkpoint.npz", first)
+    second = twinsph.Simulation.from_checkpoint(path)
+    assert isinstance(second.backend, ParallelBackend)
+    second.run(1.0, progress=False, max_steps=20)
+    _assert_same_run(whole, second)
