@@ -6,6 +6,8 @@
 #   bash benchmarks/issue4_gpu.sh                       # tests, validation, stress, sweep
 #   ISSUE4_PARTS="validation" bash benchmarks/issue4_gpu.sh
 #   ISSUE4_CASES="dam-break taylor-green" ISSUE4_PARTS=validation bash benchmarks/issue4_gpu.sh
+#   ISSUE4_STRESS_ARGS="--only hydrostatic-long dam-break-long precision" ISSUE4_PARTS=stress ...
+#   ISSUE4_SWEEPS="dam-break taylor-green" ISSUE4_SWEEP_ARGS="--precisions float32" ...
 #
 # Estimated H100 time (benchmarks/cost.py; float32, ~0.3 ms per step floor), plus ~2 s of
 # kernel compilation per new scheme configuration on a fresh machine: GPU tests of
@@ -46,13 +48,14 @@ for part in $PARTS; do
         python -m benchmarks.validation summary --backend gpu --out "$SCRATCH/benchmarks/results" \
             2>&1 | tee -a "$LOG" ;;
     stress)
-        python -m benchmarks.stress --backend gpu --out "$SCRATCH/benchmarks/results" 2>&1 \
+        python -m benchmarks.stress --backend gpu --out "$SCRATCH/benchmarks/results" \
+            ${ISSUE4_STRESS_ARGS:-} 2>&1 \
             | tee -a "$LOG" || status=1 ;;
     sweep)
         # the reference's sweep beside it, so that the Pareto figure shows both backends
         cp benchmarks/results/sweep-*-reference.json "$SCRATCH/benchmarks/results/" 2>/dev/null
         for c in $SWEEPS; do
-            python -m benchmarks.sweep "$c" --backend gpu \
+            python -m benchmarks.sweep "$c" --backend gpu ${ISSUE4_SWEEP_ARGS:-} \
                 --out "$SCRATCH/benchmarks/results" --figures "$SCRATCH/docs/figures" 2>&1 \
                 | tee -a "$LOG" || status=1
         done ;;
