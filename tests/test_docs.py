@@ -26,7 +26,8 @@ sys.path.insert(0, str(DOCS / "_ext"))
 
 from cudasource import find_cuda_function  # noqa: E402
 
-PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts)
+PAGES = sorted(p for p in DOCS.rglob("*.md")  # conf.py leaves out _build/ and figures/
+               if not {"_build", "figures"} & set(p.relative_to(DOCS).parts))
 
 # ```{name} ARGS  followed by  :option: value  lines, then the content up to the fence
 _DIRECTIVE = re.compile(
