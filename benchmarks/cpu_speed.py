@@ -1,7 +1,8 @@
 """Multi-core CPU speed: ns per particle per step of the 'parallel' backend against the
-serial reference, on a 2D dam break (velocity Verlet, float64).
+serial reference, on a dam break (2D by default; velocity Verlet, float64).
 
-    python -m benchmarks.cpu_speed [--size 1e5] [--threads 1 2] [--steps 40] [--out FILE]
+    python -m benchmarks.cpu_speed [--dim 2] [--size 1e5] [--threads 1 2] [--steps 40]
+                                   [--out FILE]
 
 The serial reference runs first (one thread), then the parallel backend at each thread
 count (Numba's pool holds NUMBA_NUM_THREADS threads, by default one per core: ask for at
@@ -68,6 +69,7 @@ def time_backend(scene, backend: str, steps: int, repeats: int) -> tuple[dict, n
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dim", type=int, choices=(2, 3), default=2)
     parser.add_argument("--size", type=float, default=1e5, help="fluid particles (about)")
     parser.add_argument("--threads", type=int, nargs="*", default=None,
                         help="thread counts for the parallel backend (default: 1 and all)")
@@ -81,8 +83,8 @@ def main(argv=None) -> int:
         if not 1 <= count <= pool:
             raise SystemExit(f"--threads {count} is not valid: Numba's pool holds {pool} "
                              "threads (set NUMBA_NUM_THREADS)")
-    dx = dam_break_dx(args.size, 2)
-    scene = cases.get("dam-break", dim=2, dx=dx)
+    dx = dam_break_dx(args.size, args.dim)
+    scene = cases.get("dam-break", dim=args.dim, dx=dx)
     serial, x_serial = time_backend(scene, "reference", args.steps, args.repeats)
     serial["threads"] = 1
     rows = [serial]
@@ -103,7 +105,7 @@ def main(argv=None) -> int:
               f"{row['same_positions_as_reference']}", flush=True)
     record = {
         "benchmark": "cpu_speed",
-        "case": "dam-break 2D",
+        "case": f"dam-break {args.dim}D",
         "dx": dx,
         "cpu": cpu_name(),
         "cores": os.cpu_count(),
@@ -116,7 +118,7 @@ def main(argv=None) -> int:
         "versions": versions(),
         "rows": rows,
     }
-    out = Path(args.out or f"benchmarks/results/cpu_speed-{platform.node()}.json")
+    out = Path(args.out or f"benchmarks/results/cpu_speed-{args.dim}d-{platform.node()}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(record, indent=2))
     print(f"wrote {out}")
