@@ -55,7 +55,7 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
     dim = x.shape[1]
     half = 0.5 * dt
     max_move2 = max_move * max_move
-    first_far = -1
+    first_far, first_rank = -1, -1
     if phase == FORCES_ONLY:
         return first_far
     for a in range(x.shape[0]):
@@ -96,8 +96,8 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
                 move2 += step * step
             if continuity:
                 rho[a] = 2.0 * (rho_start[a] + half * drho[a]) - rho_start[a]
-        if move2 > max_move2 and (first_far < 0 or rank[a] < rank[first_far]):
-            first_far = a
+        if move2 > max_move2 and (first_far < 0 or rank[a] < first_rank):
+            first_far, first_rank = a, rank[a]
     return first_far
 
 

@@ -41,7 +41,17 @@ def build_table(x, kind, grid, head, next_in_cell, cell_of):
     head[:] = -1
     outside = 0
     for i in range(x.shape[0] - 1, -1, -1):  # backwards, so each list runs in index order
-        outside += link_into_cell(i, x, kind, grid, head, next_in_cell, cell_of)
+        next_in_cell[i] = -1
+        if kind[i] == LOST:
+            cell_of[i] = -1
+            continue
+        h = cell_hash_of(x, i, grid)
+        cell_of[i] = h
+        if h < 0:
+            outside += 1
+            continue
+        next_in_cell[i] = head[h]
+        head[h] = i
     return outside
 
 
@@ -51,29 +61,24 @@ def build_table_in_rank_order(x, kind, grid, head, next_in_cell, cell_of, slot_o
     reorders them by cell): slot_of[r] is the storage slot of the particle of original index
     r, and each list runs in ascending original index, as `build_table`'s lists do for
     particles in their original order. So every sum over a cell's list keeps its order,
-    whatever the storage order."""
+    whatever the storage order. (The same loop as `build_table`'s, over slot_of[r]: a
+    shared inline helper made both ten times slower.)"""
     head[:] = -1
     outside = 0
     for r in range(x.shape[0] - 1, -1, -1):
-        outside += link_into_cell(slot_of[r], x, kind, grid, head, next_in_cell, cell_of)
+        i = slot_of[r]
+        next_in_cell[i] = -1
+        if kind[i] == LOST:
+            cell_of[i] = -1
+            continue
+        h = cell_hash_of(x, i, grid)
+        cell_of[i] = h
+        if h < 0:
+            outside += 1
+            continue
+        next_in_cell[i] = head[h]
+        head[h] = i
     return outside
-
-
-@njit(cache=True, inline="always")
-def link_into_cell(i, x, kind, grid, head, next_in_cell, cell_of):
-    """Put particle i at the front of its cell's list; returns 1 if it is active and lies
-    outside the grid, else 0."""
-    next_in_cell[i] = -1
-    if kind[i] == LOST:
-        cell_of[i] = -1
-        return 0
-    h = cell_hash_of(x, i, grid)
-    cell_of[i] = h
-    if h < 0:
-        return 1
-    next_in_cell[i] = head[h]
-    head[h] = i
-    return 0
 
 
 @njit(cache=True, inline="always")
