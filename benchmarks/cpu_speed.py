@@ -9,41 +9,25 @@ count (Numba's pool holds NUMBA_NUM_THREADS threads, by default one per core: as
 most that). Both run the same steps from the same scene and must end with identical
 positions; the record says whether they did. Each figure is the median over repeated blocks
 of steps, after warm-up steps (Numba compiled and cached before). Writes a JSON record with
-the CPU, its cores, the date, the command and the commit (benchmarks/results/ by default).
+the CPU, its cores, the date, the command and the commit (benchmarks/record.py; --out a
+file or a folder, benchmarks/results/ by default).
 Target (issue 6): on n cores, less than 610/n ns per particle-step.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import json
-import os
-import platform
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
 
 import twinsph
 from twinsph import cases
-from twinsph.output import git_commit, versions
 
+from .record import run_record, write_record
 from .reference_speed import dam_break_dx
-
-
-def cpu_name() -> str:
-    """The CPU's model name (Linux /proc/cpuinfo), else what platform knows."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def time_backend(scene, backend: str, steps: int, repeats: int) -> tuple[dict, np.ndarray]:
@@ -103,24 +87,15 @@ def main(argv=None) -> int:
               f"ns/particle-step, {row['speedup_over_reference']:.2f}x the reference "
               f"(target < {row['target_ns']:.0f}), identical: "
               f"{row['same_positions_as_reference']}", flush=True)
-    record = {
-        "benchmark": "cpu_speed",
+    record = run_record("cpu_speed", with_card=False)
+    record.update({
         "case": f"dam-break {args.dim}D",
         "dx": dx,
-        "cpu": cpu_name(),
-        "cores": os.cpu_count(),
         "numba_threads": pool,
         "threading_layer": numba.threading_layer(),
-        "node": platform.node(),
-        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "command": "python -m benchmarks.cpu_speed " + " ".join(sys.argv[1:]),
-        "git_commit": git_commit(),
-        "versions": versions(),
         "rows": rows,
-    }
-    out = Path(args.out or f"benchmarks/results/cpu_speed-{args.dim}d-{platform.node()}.json")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(record, indent=2))
+    })
+    out = write_record(record, args.out, f"cpu_speed-{args.dim}d")
     print(f"wrote {out}")
     return 0
 
