@@ -80,13 +80,13 @@ def main(argv=None) -> int:
         row["threads"] = count
         row["speedup_over_reference"] = (serial["ns_per_particle_step"]
                                          / row["ns_per_particle_step"])
-        row["target_ns"] = 610.0 / count
+        row["target_ns"] = 610.0 / count if args.dim == 2 else None  # issue 6: 2D only
         row["same_positions_as_reference"] = bool(np.array_equal(x, x_serial))
         rows.append(row)
+        target = f" (target < {row['target_ns']:.0f})" if row["target_ns"] else ""
         print(f"parallel, {count:2d} threads: {row['ns_per_particle_step']:8.1f} "
-              f"ns/particle-step, {row['speedup_over_reference']:.2f}x the reference "
-              f"(target < {row['target_ns']:.0f}), identical: "
-              f"{row['same_positions_as_reference']}", flush=True)
+              f"ns/particle-step, {row['speedup_over_reference']:.2f}x the reference"
+              f"{target}, identical: {row['same_positions_as_reference']}", flush=True)
     record = run_record("cpu_speed", with_card=False)
     record.update({
         "case": f"dam-break {args.dim}D",
