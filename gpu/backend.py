@@ -149,7 +149,8 @@ class GpuBackend:
     # ------------------------------------------------------------------ the driver's view
     def step_graph(self):
         """A StepGraph for the driver to capture its steps into (gpu/graph.py), or None where
-        graphs are off (TWINSPH_CUDA_GRAPHS=0) or would gain nothing (large scenes)."""
+        graphs are off (the default; TWINSPH_CUDA_GRAPHS=1 turns them on) or would gain
+        nothing (large scenes)."""
         from .graph import StepGraph, graphs_enabled
 
         return StepGraph(self.particles) if graphs_enabled(self.particles.n) else None

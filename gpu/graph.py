@@ -31,8 +31,11 @@ STEPS_PER_GRAPH = 2
 
 
 def graphs_enabled(n_particles: int) -> bool:
-    """Graphs for scenes below GRAPH_MAX_PARTICLES unless TWINSPH_CUDA_GRAPHS=0."""
-    return os.environ.get("TWINSPH_CUDA_GRAPHS", "1") != "0" and n_particles < GRAPH_MAX_PARTICLES
+    """Graphs only where asked for (TWINSPH_CUDA_GRAPHS=1) and below GRAPH_MAX_PARTICLES.
+
+    Off by default: they gained 8-11% on an H100 (benchmarks/NOTES.md), and the version
+    measured there read a stale clock and dt after eager steps (fixed in `launch`)."""
+    return os.environ.get("TWINSPH_CUDA_GRAPHS", "0") == "1" and n_particles < GRAPH_MAX_PARTICLES
 
 
 class StepGraph:
@@ -51,6 +54,7 @@ class StepGraph:
         self.kept: list = []
         self.failure: str | None = None
         self.launches = 0
+        self.clock = self.dt = None  # the loop-carried buffers the graph reads and writes
 
     def matches(self) -> bool:
         """Whether the state's buffers play the roles they had when the graph was captured
@@ -100,9 +104,20 @@ class StepGraph:
             return False
         graph.upload(self.stream)
         self.graph, self.parity, self.kept = graph, state.parity, kept
+        self.clock, self.dt = saved[0], saved[1]
         return True
 
-    def launch(self) -> None:
-        """Run the recorded steps once more (asynchronously, on the graph's stream)."""
+    def launch(self, sim) -> None:
+        """Run the recorded steps once more (asynchronously, on the graph's stream).
+
+        Eager steps since the last replay left the clock and dt in new device scalars:
+        their values are copied into the buffers the graph reads (on the device, ordered
+        before the replay) and the driver's handles pointed back at those buffers."""
+        if sim._clock is not self.clock:
+            self.clock[...] = sim._clock
+            sim._clock = self.clock
+        if sim._dt is not self.dt:
+            self.dt[...] = sim._dt
+            sim._dt = self.dt
         self.graph.launch(self.stream)
         self.launches += 1

@@ -418,3 +418,25 @@ def test_cuda_graph_replays_equal_eager_steps(monkeypatch, name, dim, params):
     for field in ("center", "velocity", "angle", "force", "torque"):
         assert np.array_equal(getattr(b1, field), getattr(b2, field)), field
     assert with_graphs.backend.lost == eager.backend.lost
+
+
+def test_cuda_graph_replays_mixed_with_eager_steps_equal_eager_steps(monkeypatch):
+    """Sampling, output and odd step counts put eager steps between replays: the replays
+    then go on from the clock and dt those steps left (not from the last replay's)."""
+    counts = [50, 3, 1, 2, 5, 4, 1, 1, 7, 2, 3, 6, 1]
+    runs = {}
+    for graphs in ("1", "0"):
+        monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
+        sim = Simulation(cases.get("dam-break-body", 2, dx=0.0073, body_position_x=0.2),
+                         backend="gpu", precision="float32")
+        for count in counts:
+            sim._advance(count)
+            sim._read_clock()
+        runs[graphs] = (sim, *sim.backend.state())
+    (graphed, p1, b1), (eager, p2, b2) = runs["1"], runs["0"]
+    assert graphed._step_graph.launches > 0
+    assert (graphed.steps, graphed.t, graphed.dt) == (eager.steps, eager.t, eager.dt)
+    for field in ("x", "v", "rho", "p"):
+        assert np.array_equal(getattr(p1, field), getattr(p2, field)), field
+    for field in ("center", "velocity", "angle"):
+        assert np.array_equal(getattr(b1, field), getattr(b2, field)), field

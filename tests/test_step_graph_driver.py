@@ -26,7 +26,7 @@ class ReplayByHand:
         self.checks += 1
         return self.checks % 3 != 0
 
-    def launch(self):
+    def launch(self, sim_now):
         sim = self.sim_box[0]
         for _ in range(self.steps):
             sim.step()

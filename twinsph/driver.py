@@ -195,7 +195,7 @@ class Simulation:
                     self.step()
                     count -= 1
                     continue
-                graph.launch()
+                graph.launch(self)
                 self.steps += graph.steps
                 count -= graph.steps
             self.stage_times["graph_replays"] = (self.stage_times.get("graph_replays", 0.0)
