@@ -23,11 +23,12 @@ Density is integrated only with the continuity method; summation recomputes it.
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..particles import FLUID
 
 KICK, DRIFT, PREDICT, CORRECT, FORCES_ONLY = 0, 1, 2, 3, 4
+NONE_FAR = np.iinfo(np.int64).max  # no particle moved too far (above every index)
 PHASES = {
     "kick": KICK,
     "drift": DRIFT,
@@ -40,10 +41,11 @@ PHASES = {
 @njit(cache=True)
 def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting, shift, max_move,
            x_start, v_start, rho_start, rank):
-    """Move fluid particles through one phase of the integrator; returns the slot of the
-    fluid particle of lowest rank (original index; rank (N,) is the identity unless the
-    particles were reordered) that moved more than `max_move` [m] (one cell) in this phase,
-    or -1. (The lowest index, not the largest move: the GPU's atomicMin gives the same one.)
+    """Move fluid particles through one phase of the integrator; returns the lowest original
+    index (rank (N,): the particle in each slot, the identity unless the particles were
+    reordered) of a fluid particle that moved more than `max_move` [m] (one cell) in this
+    phase, or -1. (The lowest index, not the largest move: the GPU's atomicMin gives the same
+    one.)
 
     x, v (N, d), rho (N,) are updated in place; acc (N, d), drho (N,) are the last
     evaluation; `damping` multiplies the velocity after each kick or correction (1: none;
@@ -51,14 +53,18 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
     also moves each fluid particle by its shift (N, d) from the last density pass;
     x_start, v_start, rho_start hold the step's start
     state (predictor-corrector).
+
+    Each particle updates only its own entries and the lowest index is a min-reduction, so
+    reference/parallel.py compiles this same function with parallel=True; compiled as here
+    prange is range.
     """
     dim = x.shape[1]
     half = 0.5 * dt
     max_move2 = max_move * max_move
-    first_far, first_rank = -1, -1
     if phase == FORCES_ONLY:
-        return first_far
-    for a in range(x.shape[0]):
+        return -1
+    far = NONE_FAR
+    for a in prange(x.shape[0]):
         if kind[a] != FLUID:
             continue
         move2 = 0.0
@@ -96,9 +102,9 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
                 move2 += step * step
             if continuity:
                 rho[a] = 2.0 * (rho_start[a] + half * drho[a]) - rho_start[a]
-        if move2 > max_move2 and (first_far < 0 or rank[a] < first_rank):
-            first_far, first_rank = a, rank[a]
-    return first_far
+        if move2 > max_move2:
+            far = min(far, rank[a])
+    return far if far != NONE_FAR else -1
 
 
 @njit(cache=True)

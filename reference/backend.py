@@ -29,6 +29,11 @@ class ReferenceBackend:
     name = "reference"
     device = "CPU, one thread (Numba)"
     read_interval = 1  # the host owns the state: it can look at every step
+    # the Numba functions of the per-particle stages; reference/parallel.py puts their
+    # parallel compilations here
+    density_stage = staticmethod(compute_density_pressure)
+    force_stage = staticmethod(compute_force)
+    advect_stage = staticmethod(advect_module.advect)
 
     def __init__(self, particles: Particles, bodies: Bodies, params: Parameters,
                  plan: StagePlan, domain, precision: str | None = None) -> None:
@@ -80,17 +85,16 @@ class ReferenceBackend:
 
     def compute_density_pressure(self, density_step: float = 0.0) -> None:
         pt = self.particles
-        compute_density_pressure(pt.x, pt.v, pt.rho, pt.m, pt.kind, self.grid, self.head,
-                                 self.next_in_cell, self.cell_of, self.phys, density_step,
-                                 self.drho, pt.p, self.n_fluid_neighbours, self.shift,
-                                 self.blocks)
+        self.density_stage(pt.x, pt.v, pt.rho, pt.m, pt.kind, self.grid, self.head,
+                           self.next_in_cell, self.cell_of, self.phys, density_step,
+                           self.drho, pt.p, self.n_fluid_neighbours, self.shift, self.blocks)
 
     def compute_force(self) -> None:
         pt = self.particles
-        compute_force(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
-                      pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
-                      self.next_in_cell, self.cell_of, self.phys, self.acc,
-                      self.contact_acc, self.visc_max, self.blocks)
+        self.force_stage(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
+                         pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
+                         self.next_in_cell, self.cell_of, self.phys, self.acc,
+                         self.contact_acc, self.visc_max, self.blocks)
 
     def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
         """One integrator phase of the fluid at simulated time t (for the settling damping)."""
@@ -99,12 +103,12 @@ class ReferenceBackend:
         if t < self.params.damping_time and phase in ("kick", "correct"):
             share = 0.5 if phase == "kick" else 1.0
             damping = math.exp(-self.params.damping_rate(t) * share * dt)
-        first_far = advect_module.advect(
+        first_far = self.advect_stage(
             PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
             not self.phys.summation, damping, self.phys.use_shifting, self.shift,
             self.grid.cell_size.min(), self.x_start, self.v_start, self.rho_start, self.rank)
         if first_far >= 0 and self.fault[0] == NO_FAULT:
-            self.fault = (MOVED_TOO_FAR, int(self.rank[first_far]))
+            self.fault = (MOVED_TOO_FAR, int(first_far))
 
     def move_body(self, phase: str, dt: float) -> None:
         pt, bd = self.particles, self.bodies

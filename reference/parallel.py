@@ -16,8 +16,9 @@ in the pair stages (fluid and body particles; walls do no work as the particle a
 few steps the particles are re-stored in cell order (ParallelBackend.reorder), so that a
 thread's neighbours stay near each other in memory however the flow mixes them; the
 linked lists keep the original index order, so the sums, and the results, do not change.
-The other stages (building the linked lists, advect, move_body, the time step and the
-watch) are O(N) and light; they run serially, as in the reference.
+`advect` is compiled the same way (each particle moves itself; the fault's lowest index
+is a min-reduction). The other stages (building the linked lists, move_body, the time step
+and the watch) are O(N) and light; they run serially, as in the reference.
 
 Threads: `threads=` here, else Numba's current count (`numba.set_num_threads`, or the
 environment variable NUMBA_NUM_THREADS; by default every core).
@@ -33,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from ..particles import BODY, FLUID, Bodies, Particles
+from . import advect as advect_module
 from . import density, force
 from .backend import ReferenceBackend
 from .periodic import wrap_into_box
@@ -58,6 +60,7 @@ def parallel_twin(dispatcher):
 
 compute_density_pressure = parallel_twin(density.compute_density_pressure)
 compute_force = parallel_twin(force.compute_force)
+advect = parallel_twin(advect_module.advect)
 
 
 def balanced_blocks(kind: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -152,24 +155,22 @@ class ParallelBackend(ReferenceBackend):
                 self.lost += dropped
                 self.blocks = balanced_blocks(pt.kind, self.threads)
 
-    def _threads(self):
-        numba.set_num_threads(self.threads)
+    # the same stage functions as the reference's, compiled with parallel=True
+    density_stage = staticmethod(compute_density_pressure)
+    force_stage = staticmethod(compute_force)
+    advect_stage = staticmethod(advect)
 
     def compute_density_pressure(self, density_step: float = 0.0) -> None:
-        self._threads()
-        pt = self.particles
-        compute_density_pressure(pt.x, pt.v, pt.rho, pt.m, pt.kind, self.grid, self.head,
-                                 self.next_in_cell, self.cell_of, self.phys, density_step,
-                                 self.drho, pt.p, self.n_fluid_neighbours, self.shift,
-                                 self.blocks)
+        numba.set_num_threads(self.threads)
+        super().compute_density_pressure(density_step)
 
     def compute_force(self) -> None:
-        self._threads()
-        pt = self.particles
-        compute_force(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
-                      pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
-                      self.next_in_cell, self.cell_of, self.phys, self.acc,
-                      self.contact_acc, self.visc_max, self.blocks)
+        numba.set_num_threads(self.threads)
+        super().compute_force()
+
+    def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
+        numba.set_num_threads(self.threads)
+        super().advect(phase, dt, t)
 
     # ------------------------------------------------------------------ the driver's view
     def state(self) -> tuple[Particles, Bodies]:
