@@ -105,7 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--backend",
         choices=BACKENDS,
         default="reference",
-        help="reference (Numba, CPU; default), gpu (CuPy) or auto (gpu when CuPy sees a device)",
+        help="reference (Numba, one CPU thread; default), parallel (the same stages on every "
+        "CPU core, NUMBA_NUM_THREADS; identical results), gpu (CuPy) or auto (gpu when CuPy "
+        "sees a device, else reference)",
     )
     run.add_argument(
         "--precision",
