@@ -95,7 +95,9 @@ extern "C" __global__ void advect(
 #if USE_SHIFTING
             new_x += shift[a * DIM + k];
 #endif
-            REAL step = new_x - x[a * DIM + k];
+            // the whole step's move, from x_start: x itself may have been wrapped across a
+            // periodic face at the half step, x_start and new_x are not
+            REAL step = new_x - x_start[a * DIM + k];
             x[a * DIM + k] = new_x;
             move2 += step * step;
         }

@@ -97,7 +97,9 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
                 new_x = 2.0 * x_half - x_start[a, k]
                 if shifting:
                     new_x += shift[a, k]
-                step = new_x - x[a, k]
+                # the whole step's move, from x_start: x itself may have been wrapped
+                # across a periodic face at the half step, x_start and new_x are not
+                step = new_x - x_start[a, k]
                 x[a, k] = new_x
                 move2 += step * step
             if continuity:

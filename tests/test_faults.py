@@ -66,3 +66,12 @@ def test_leaving_the_domain_stops_or_is_dropped_and_counted():
     dropping.run(0.01, progress=False)
     assert dropping.backend.lost == 1
     assert dropping.backend.particles.kind[3] == 3  # LOST, takes no further part
+
+
+def test_predictor_corrector_across_a_periodic_face_is_not_a_move_of_a_box_length():
+    """A particle wrapped into the box at the predictor's half step has not moved a box
+    length: the corrector measures the step's move from the step's start."""
+    scene = cases.get("taylor-green", 2, dx=1 / 30, integrator="predictor-corrector")
+    sim = twinsph.Simulation(scene, backend="reference")
+    sim.run(0.1, progress=False)
+    assert sim.t >= 0.1 and sim.steps > 50

@@ -152,11 +152,14 @@ WHOLE_RUNS = [
     ("water-entry", 3, {"dx": 0.022, "tank_width": 0.4, "depth_z": 0.3, "water_depth": 0.15}),
     ("hydrostatic", 3, {"dx": 0.1}),
     ("taylor-green", 3, {"dx": 2 * np.pi / 12}),
+    # periodic wrap at the half step of the predictor-corrector (the move check spans it)
+    ("taylor-green", 2, {"dx": 0.04, "integrator": "predictor-corrector"}),
 ]
 
 
 @pytest.mark.parametrize("name,dim,params", WHOLE_RUNS,
-                         ids=[f"{n}-{d}d" for n, d, _ in WHOLE_RUNS])
+                         ids=[f"{n}-{d}d" + ("-pc" if "integrator" in p else "")
+                              for n, d, p in WHOLE_RUNS])
 def test_whole_run_positions_match_reference_float64(name, dim, params):
     """200 steps on both backends: the same number of steps and positions within 1e-8 of
     the domain size (the driver reads the GPU clock only every read_interval steps)."""
