@@ -41,7 +41,8 @@ extensions = [
 
 source_suffix = {".md": "markdown"}
 root_doc = "index"
-exclude_patterns = ["_build", "figures/*.md", "figures/**/*.md"]  # notes beside figures are not pages
+# notes beside figures are not pages
+exclude_patterns = ["_build", "figures/*.md", "figures/**/*.md"]
 
 myst_enable_extensions = ["colon_fence", "dollarmath", "amsmath", "deflist"]
 myst_heading_anchors = 3
