@@ -143,9 +143,12 @@ class Scene:
 
     Parameters
     ----------
-    dim : 2 or 3.
-    dx : fluid particle spacing [m].
-    **params : any of `PARAMETER_DOCS`; omitted ones take their documented defaults.
+    dim : int
+        2 or 3.
+    dx : float
+        Fluid particle spacing [m].
+    **params
+        Any of `PARAMETER_DOCS`; omitted ones take their documented defaults.
     """
 
     def __init__(self, dim: int, dx: float, **params: Any) -> None:
