@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .output import atomic_write_bytes
+from .atomic import atomic_write_bytes
 from .particles import Bodies, Particles
 from .scene import Parameters
 

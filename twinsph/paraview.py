@@ -76,7 +76,7 @@ def write_vtu(path: Path, snapshot) -> Path:
 def write_pvd(path: Path, entries: list[tuple[float, Path]]) -> Path:
     """The .pvd collection of (simulated time [s], .vtu path) entries, written atomically;
     the file names are stored relative to the .pvd's folder."""
-    from .output import atomic_write_bytes
+    from .atomic import atomic_write_bytes
 
     path = Path(path)
     lines = ['<?xml version="1.0"?>',
