@@ -73,3 +73,37 @@ def test_foreign_or_missing_checkpoint_is_refused_with_a_clear_error(tmp_path):
         twinsph.Simulation.from_checkpoint(foreign)
     with pytest.raises(ValueError, match="no such file"):
         twinsph.Simulation.from_checkpoint(tmp_path / "absent.npz")
+
+
+def test_ctrl_c_mid_step_keeps_a_checkpoint_of_whole_steps_that_restarts_bit_identical(
+        tmp_path, monkeypatch):
+    """Ctrl-C pressed inside a step (between its kick and drift) is taken when the step is
+    done: the last checkpoint holds whole steps, and a restart from it ends bit-identical
+    to the uninterrupted run."""
+    import os
+    import signal
+
+    scene = cases.get("water-entry", dim=2, dx=0.11 / 6)
+    whole = twinsph.Simulation(scene, backend="reference")
+    whole.run(1.0, progress=False, max_steps=80)
+
+    stage = twinsph.Simulation._stage
+    pressed = []
+
+    def stage_with_ctrl_c(self, name, *args):
+        if name == "advect" and self.steps == 40 and not pressed:  # the kick of step 41
+            pressed.append(True)
+            os.kill(os.getpid(), signal.SIGINT)
+        stage(self, name, *args)
+
+    monkeypatch.setattr(twinsph.Simulation, "_stage", stage_with_ctrl_c)
+    with pytest.raises(KeyboardInterrupt):
+        twinsph.simulate(scene, backend="reference", t_end=1.0, out=tmp_path / "run",
+                         progress=False, max_steps=80, checkpoint_interval=10.0)
+    monkeypatch.undo()
+    assert pressed
+    path = tmp_path / "run" / "checkpoint.npz"
+    assert read_checkpoint(path)["meta"]["steps"] == 41
+    rest = twinsph.Simulation.from_checkpoint(path)
+    rest.run(1.0, progress=False, max_steps=39)
+    _assert_same_state(whole, rest)

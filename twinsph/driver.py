@@ -8,7 +8,10 @@ both backends.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -246,9 +249,15 @@ class Simulation:
                        "{postfix}")
         start_steps = self.steps
         wall_start = time.perf_counter()
-        last_refresh = 0.0
         if recorder is not None:
             recorder.sample(self, force=True)
+        with _ctrl_c_between_steps() as interrupted:
+            self._loop(t_end, recorder, bar, max_steps, start_steps, wall_start, interrupted)
+
+    def _loop(self, t_end, recorder, bar, max_steps, start_steps, wall_start,
+              interrupted) -> None:
+        """The time loop of `run`: steps between host reads, then check, sample, report."""
+        last_refresh = 0.0
         try:
             while self.t < t_end:
                 steps_left = None if max_steps is None else max_steps - (self.steps - start_steps)
@@ -260,6 +269,8 @@ class Simulation:
                 self._advance(self._steps_to_next_read(next_event, steps_left))
                 self._read_clock()
                 self._check()
+                if interrupted():  # Ctrl-C, taken here: the state is that of a whole step
+                    raise KeyboardInterrupt
                 if recorder is not None:
                     recorder.sample(self)
                 if bar is not None and time.perf_counter() - last_refresh > 0.2:
@@ -292,6 +303,27 @@ class Simulation:
             device=self.backend.device, lost=getattr(self.backend, "lost", 0),
             particle_counts=dict(self.particle_counts), out=out,
         )
+
+
+@contextlib.contextmanager
+def _ctrl_c_between_steps():
+    """Ctrl-C during a run is held until the step in progress (and the rest of the read
+    interval) is done, so that what the run keeps (the last checkpoint) is a whole step;
+    a second Ctrl-C interrupts at once. Yields a callable: was Ctrl-C pressed?"""
+    pressed = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False  # signal handlers belong to the main thread
+        return
+
+    def hold(signum, frame):
+        pressed.append(signum)
+        signal.signal(signal.SIGINT, previous)  # the next Ctrl-C goes through
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield lambda: bool(pressed)
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def simulate(
