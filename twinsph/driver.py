@@ -270,6 +270,7 @@ class Simulation:
                 self._read_clock()
                 self._check()
                 if interrupted():  # Ctrl-C, taken here: the state is that of a whole step
+                    self.stopped_between_steps = True
                     raise KeyboardInterrupt
                 if recorder is not None:
                     recorder.sample(self)
@@ -379,7 +380,9 @@ def simulate(
     try:
         sim.run(t_end, recorder=recorder, progress=progress, max_steps=max_steps)
     except (SimulationFault, KeyboardInterrupt) as stop:
-        if writer is not None and isinstance(stop, KeyboardInterrupt):
+        # a second Ctrl-C stops mid-step: the last checkpoint written stays the last one
+        if (writer is not None and isinstance(stop, KeyboardInterrupt)
+                and getattr(sim, "stopped_between_steps", False)):
             writer.write_checkpoint(sim)
         if writer is not None:
             writer.finish(sim, recorder, time.perf_counter() - wall_start, stopped=str(stop)
