@@ -8,7 +8,7 @@
 #
 # 1. installs the project (pip -e, no dependencies: the image has them);
 # 2. prints the card (nvidia-smi -L);
-# 3. runs the GPU tests, output tee'd to $OUT/gpu_tests.log;
+# 3. runs every GPU test (all of tests/ marked gpu), output tee'd to $OUT/gpu_tests.log;
 # 4. times one full time step of a 2D dam break at ~1e4, ~1e5, ~1e6 particles on the GPU
 #    (float32 and float64: median of 7 timed batches of steps after warm-up, between CUDA
 #    events, so the device's own queue is included) and on the serial reference on the
@@ -37,7 +37,7 @@ nvidia-smi -L | tee "$OUT/nvidia-smi.txt"
 
 status=0
 if [ -z "${TWINSPH_BENCH_ONLY:-}" ]; then
-    python -m pytest -m gpu tests/test_gpu.py -v -rA ${TWINSPH_TEST_ARGS:-} 2>&1 \
+    python -m pytest -m gpu tests/ -v -rA -p no:cacheprovider ${TWINSPH_TEST_ARGS:-} 2>&1 \
         | tee "$OUT/gpu_tests.log"
     status=${PIPESTATUS[0]}
 fi
