@@ -4,7 +4,7 @@
 // They are two launches because the continuity rate with delta-SPH reads the neighbours'
 // densities, which must all be those of before the update.
 // Defines: SUMMATION (density by summation, else continuity), USE_DELTA (delta-SPH),
-// USE_SHIFTING (Sun et al. 2017 particle shift), and those of sph.cuh.
+// DELTA_HYDROSTATIC (its hydrostatic part removed, delta_method 'fourtakas'), USE_SHIFTING (Sun et al. 2017 particle shift), and those of sph.cuh.
 #include "sph.cuh"
 
 extern "C" __global__ void compute_density_rate(
@@ -79,7 +79,19 @@ extern "C" __global__ void compute_density_rate(
 #if USE_DELTA
             // delta-SPH (Molteni & Colagrossi 2009):
             // + delta h c0 sum_b V_b 2 (rho_a - rho_b) r_ab . grad W / r^2
-            rate += P.diffusion * (m[b] / rho[b]) * R(2.0) * (rho_a - rho[b]) * f;
+            REAL difference = rho_a - rho[b];
+#if DELTA_HYDROSTATIC
+            {
+                // less the hydrostatic difference (Fourtakas et al. 2019):
+                // rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - 1]
+                REAL g_dot_r = R(0.0);
+#pragma unroll
+                for (int k = 0; k < DIM; ++k) g_dot_r += P.gravity[k] * rab[k];
+                difference -= P.rho0 * (pow(R(1.0) + P.rho0 * g_dot_r / P.B,
+                                            R(1.0) / P.gamma) - R(1.0));
+            }
+#endif
+            rate += P.diffusion * (m[b] / rho[b]) * R(2.0) * difference * f;
 #endif
 #endif
         }

@@ -36,7 +36,7 @@ KERNELS = {
 STAGE_DEFINES = {
     "table": ("DIM", "PERIODIC_MASK"),
     "density": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "SUMMATION", "USE_DELTA",
-                "USE_SHIFTING"),
+                "DELTA_HYDROSTATIC", "USE_SHIFTING"),
     "force": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
               "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY"),
     "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
@@ -94,6 +94,8 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "SUMMATION": int(not continuity),
         "CONTINUITY": int(continuity),
         "USE_DELTA": int(continuity and params.delta > 0),
+        "DELTA_HYDROSTATIC": int(continuity and params.delta > 0
+                                 and getattr(params, "delta_method", "molteni") == "fourtakas"),
         "USE_SHIFTING": int(bool(getattr(params, "shifting", False))),
         "USE_WALLS": int(plan.has_walls),
         "USE_BODIES": int(plan.has_bodies),

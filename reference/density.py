@@ -72,9 +72,19 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                             if phys.use_delta:
                                 # delta-SPH (Molteni & Colagrossi 2009):
                                 # + delta h c0 sum_b V_b 2 (rho_a - rho_b) r_ab . grad W / r^2
+                                difference = rho[a] - rho[b]
+                                if phys.hydrostatic_delta:
+                                    # less the hydrostatic difference (Fourtakas et al.
+                                    # 2019): rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - 1]
+                                    g_dot_r = 0.0
+                                    for k in range(dim):
+                                        g_dot_r += phys.gravity[k] * rab[k]
+                                    difference -= phys.rho0 * (
+                                        (1.0 + phys.rho0 * g_dot_r / phys.B)
+                                        ** (1.0 / phys.gamma) - 1.0)
                                 rate += (
                                     diffusion * (m[b] / rho[b])
-                                    * 2.0 * (rho[a] - rho[b]) * f
+                                    * 2.0 * difference * f
                                 )
                 b = next_in_cell[b]
         n_fluid_neighbours[a] = count

@@ -40,6 +40,7 @@ class Physics(NamedTuple):
     use_walls: bool
     use_bodies: bool
     use_gravity: bool
+    hydrostatic_delta: bool  # delta_method 'fourtakas': the diffusion less its hydrostatic part
 
 
 def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physics:
@@ -74,4 +75,5 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         use_walls=has_walls,
         use_bodies=has_bodies,
         use_gravity=bool(np.any(gravity != 0.0)),
+        hydrostatic_delta=params.delta_method == "fourtakas",
     )

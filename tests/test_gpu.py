@@ -98,6 +98,16 @@ def compare_stages(sim: Simulation) -> dict[str, float]:
 
 
 # ----------------------------------------------------------------- stage by stage, float64
+
+
+def test_hydrostatic_density_diffusion_stages_match_reference():
+    """delta_method='fourtakas' (the diffusion less its hydrostatic part), stage by stage
+    from a tank that has settled for 100 steps."""
+    sim = Simulation(cases.get("hydrostatic", 2, dx=0.025, delta_method="fourtakas"),
+                     backend="reference")
+    sim.run(1e9, max_steps=100, progress=False)
+    errors = compare_stages(sim)
+    assert errors["drho"] <= STAGE_RTOL
 def test_stages_match_reference_where_dam_break_wave_pushes_box_2d():
     """2D: once the dam-break wave reaches the box resting on the floor downstream
     (hydrodynamic force above 1% of its weight, a torque well above rounding), every stage

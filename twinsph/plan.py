@@ -54,7 +54,11 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
     has_bodies = particles.count(BODY) > 0
     density_terms = [f"density by {params.density_method}"]
     if params.density_method == "continuity" and params.delta > 0:
-        density_terms.append(f"delta-SPH (Molteni & Colagrossi 2009, delta={params.delta})")
+        if params.delta_method == "fourtakas":
+            density_terms.append(f"delta-SPH less its hydrostatic part (Fourtakas et al. 2019, "
+                                 f"delta={params.delta})")
+        else:
+            density_terms.append(f"delta-SPH (Molteni & Colagrossi 2009, delta={params.delta})")
     density_terms.append("Tait pressure")
     if params.shifting:
         density_terms.append("particle shifting vector (Sun et al. 2017)")

@@ -18,6 +18,7 @@ from typing import Any
 
 KERNELS = ("wendland", "cubic")
 DENSITY_METHODS = ("continuity", "summation")
+DELTA_METHODS = ("molteni", "fourtakas")
 INTEGRATORS = ("verlet", "predictor-corrector")
 ON_LEAVE = ("stop", "drop")
 BODY_SHAPES = {2: ("circle", "rectangle"), 3: ("sphere", "box")}
@@ -38,6 +39,9 @@ PARAMETER_DOCS: dict[str, str] = {
     "nu": "laminar kinematic viscosity [m^2/s] (Morris et al. 1997); default 0",
     "density_method": "'continuity' (default) or 'summation'",
     "delta": "delta-SPH coefficient (Molteni & Colagrossi 2009); default 0.1, 0 turns it off",
+    "delta_method": "density diffusion form: 'molteni' (Molteni & Colagrossi 2009, default) or "
+    "'fourtakas' (the same less its hydrostatic part, rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - "
+    "1], as in Fourtakas et al. 2019, so that water at rest does not diffuse)",
     "integrator": "'verlet' (kick-drift-kick, default) or 'predictor-corrector' (SPHysics)",
     "gravity": "gravity vector [m/s^2]; default (0, -9.81) or (0, -9.81, 0)",
     "cfl": "Courant number of the Monaghan & Kos (1999) time step; default 0.2",
@@ -201,6 +205,8 @@ class Scene:
             return _choice(name, value, KERNELS)
         if name == "density_method":
             return _choice(name, value, DENSITY_METHODS)
+        if name == "delta_method":
+            return _choice(name, value, DELTA_METHODS)
         if name == "integrator":
             return _choice(name, value, INTEGRATORS)
         if name == "on_leave":
@@ -362,6 +368,7 @@ class Scene:
             nu=nu,
             density_method=p.get("density_method", "continuity"),
             delta=p.get("delta", 0.1),
+            delta_method=p.get("delta_method", "molteni"),
             integrator=p.get("integrator", "verlet"),
             gravity=tuple(gravity),
             cfl=p.get("cfl", 0.2),
@@ -412,6 +419,7 @@ class Parameters:
     damping_time: float
     shifting: bool
     derived: dict[str, str]
+    delta_method: str = "molteni"  # after `derived`: checkpoints written without it still load
 
     def damping_rate(self, t: float) -> float:
         """Settling damping rate zeta(t) = 10/T (1 - t/T) for t < T = damping_time [1/s]."""
