@@ -95,7 +95,7 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "CONTINUITY": int(continuity),
         "USE_DELTA": int(continuity and params.delta > 0),
         "DELTA_HYDROSTATIC": int(continuity and params.delta > 0
-                                 and getattr(params, "delta_method", "molteni") == "fourtakas"),
+                                 and params.delta_method == "fourtakas"),
         "USE_SHIFTING": int(bool(getattr(params, "shifting", False))),
         "USE_WALLS": int(plan.has_walls),
         "USE_BODIES": int(plan.has_bodies),

@@ -75,6 +75,8 @@ def _validate_layout(particles: Particles, params: Parameters, domain) -> None:
 class Simulation:
     """A scene made ready to run on one backend; `run` advances it to t_end."""
 
+    stopped_between_steps = False  # set when Ctrl-C stopped `run` at a step's end
+
     def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None):
         self.scene = scene
         params = scene.resolve()
@@ -382,7 +384,7 @@ def simulate(
     except (SimulationFault, KeyboardInterrupt) as stop:
         # a second Ctrl-C stops mid-step: the last checkpoint written stays the last one
         if (writer is not None and isinstance(stop, KeyboardInterrupt)
-                and getattr(sim, "stopped_between_steps", False)):
+                and sim.stopped_between_steps):
             writer.write_checkpoint(sim)
         if writer is not None:
             writer.finish(sim, recorder, time.perf_counter() - wall_start, stopped=str(stop)
