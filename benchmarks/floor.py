@@ -154,7 +154,7 @@ def field_bytes(dim: int, real) -> dict[str, int]:
     from twinsph.gpu.state import particle_fields
 
     fields = particle_fields(dim, real, has_frames=True, has_bodies=False,
-                             predictor_corrector=False, shifting=False)
+                             integrator="verlet", shifting=False)
     return {f.name: f.row_bytes() for f in fields}
 
 

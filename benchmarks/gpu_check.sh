@@ -16,7 +16,7 @@
 #    each of which takes seconds), and writes $OUT/gpu_bench.json (card, date, command,
 #    git commit, ns per particle-step);
 # 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some
-#    of "ceilings scaling speedup floor stages speedup3d"), into a scratch folder
+#    of "ceilings dualsphysics scaling speedup floor stages speedup3d"), into a scratch folder
 #    (TWINSPH_BENCH_DIR to keep it), packed after each one into $OUT/bench_results.tar.gz
 #    (the device returns at most 8 files), their log in $OUT/bench.log: the card's ceilings
 #    (benchmarks/ceilings.py), the GPU scaling study in 2D (1e4..1e7) and 3D (1e4..5e6)
@@ -172,7 +172,7 @@ for r in rows:
 PY
 
 if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
-    studies="${TWINSPH_STUDIES:-ceilings scaling speedup floor stages speedup3d}"
+    studies="${TWINSPH_STUDIES:-ceilings dualsphysics scaling speedup floor stages speedup3d}"
     # outside $OUT (the device returns at most 8 files): only the packed copy goes back
     BENCH="${TWINSPH_BENCH_DIR:-$(mktemp -d)/bench}"
     mkdir -p "$BENCH"
@@ -184,6 +184,10 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
         echo "studies: $studies ($(date -u +%FT%TZ))"
         if wants ceilings; then
             timeout 120 python -m benchmarks.ceilings --out "$BENCH/"
+            pack
+        fi
+        if wants dualsphysics; then  # issue 6's targets: DualSPHysics's 2D and 3D dam breaks
+            timeout 200 python -m benchmarks.dualsphysics --out "$BENCH/"
             pack
         fi
         if wants scaling; then

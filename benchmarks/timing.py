@@ -25,8 +25,9 @@ import time
 from twinsph import Simulation
 from twinsph.plan import STAGES
 
-#: The backend methods a step calls: the stages of the plan, and the time step.
-TIMED_CALLS = (*STAGES, "time_step")
+#: The backend methods a step calls: the stages of the plans (compute_rates: the one-pass
+#: integrator's), and the time step.
+TIMED_CALLS = (*STAGES, "compute_rates", "time_step")
 
 
 def build(scene, backend: str, precision: str | None = None) -> Simulation:
@@ -63,7 +64,8 @@ def _reference_steps(sim: Simulation, min_time: float, max_steps: int, warmup: i
         per_step.append(time.perf_counter() - start)
         cpu_per_step.append(time.process_time() - cpu_start)
     steps = len(per_step)
-    stages = {k: (sim.stage_times[k] - before[k]) / steps for k in STAGES}
+    stages = {k: (sim.stage_times[k] - before[k]) / steps
+              for k in dict.fromkeys((*STAGES, *sim.plan.stages))}
     stages["time_step"] = max(0.0, statistics.mean(per_step) - sum(stages.values()))
     # the process's CPU time too: on a machine shared with other work the wall clock also
     # holds the time the scheduler gave to others (one thread: CPU time ~ wall time alone)

@@ -6,7 +6,7 @@
 //                      the step's first fault
 // dt and the clock arrive as device scalars (float64 in either precision): no stage waits
 // for the host. Defines: DAMPING (settling phase), USE_SHIFTING, CONTINUITY,
-// PREDICTOR_CORRECTOR, USE_BODIES, USE_LAMINAR_VISCOSITY.
+// PREDICTOR_CORRECTOR, VERLET_DUALSPHYSICS, USE_BODIES, USE_LAMINAR_VISCOSITY.
 #include "sph.cuh"
 #if USE_BODIES
 #include "rigid.cuh"
@@ -16,9 +16,11 @@
 #define DRIFT 1
 #define PREDICT 2
 #define CORRECT 3
+#define VERLET_STEP 5
+#define VERLET_EULER 6
 
 extern "C" __global__ void advect(
-    int phase,                              // input: KICK, DRIFT, PREDICT or CORRECT
+    int phase,                              // input: KICK, DRIFT, PREDICT, CORRECT, VERLET_*
     const double* __restrict__ dt_in,       // input: () time step [s]
     const double* __restrict__ clock,       // input: () simulated time t [s] (damping)
     double damping_time,                    // input: settling phase T [s] (DAMPING)
@@ -31,8 +33,8 @@ extern "C" __global__ void advect(
     const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ original_id,    // input: (n,)
     REAL* __restrict__ x_start,             // input/output: (n, DIM) step start (PREDICTOR_CORRECTOR)
-    REAL* __restrict__ v_start,             // input/output: (n, DIM)
-    REAL* __restrict__ rho_start,           // input/output: (n,)
+    REAL* __restrict__ v_start,             // input/output: (n, DIM) or v^{n-1} (VERLET_DUALSPHYSICS)
+    REAL* __restrict__ rho_start,           // input/output: (n,) or rho^{n-1}
     double largest_move,                    // input: one cell [m]; a longer move is a fault
     unsigned long long* __restrict__ fault, // input/output: the fault record
     int n)                                  // input: particle count
@@ -46,7 +48,7 @@ extern "C" __global__ void advect(
 #if DAMPING
     {
         const double t = *clock;
-        if (t < damping_time && (phase == KICK || phase == CORRECT)) {
+        if (t < damping_time && phase != DRIFT && phase != PREDICT) {
             // zeta(t) = 10/T (1 - t/T), damping = exp(-zeta share dt) (twinsph.scene)
             const double share = phase == KICK ? 0.5 : 1.0;
             const double rate = 10.0 / damping_time * (1.0 - t / damping_time);
@@ -104,6 +106,27 @@ extern "C" __global__ void advect(
 #if CONTINUITY
         rho[a] = R(2.0) * (rho_start[a] + half * drho[a]) - rho_start[a];
 #endif
+    }
+#endif
+#if VERLET_DUALSPHYSICS
+    else if (phase == VERLET_STEP || phase == VERLET_EULER) {
+        // x^{n+1} = x^n + dt v^n + dt^2/2 a^n; v^{n+1} = v^{n-1} + 2 dt a^n (or, Euler,
+        // v^n + dt a^n); rho likewise (reference/advect.py)
+        const bool euler = phase == VERLET_EULER;
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) {
+            const REAL va = v[a * DIM + k];
+            const REAL aa = acc[a * DIM + k];
+            REAL step = dt * va + half * dt * aa;
+            x[a * DIM + k] += step;
+            move2 += step * step;
+            REAL new_v = euler ? va + dt * aa : v_start[a * DIM + k] + R(2.0) * dt * aa;
+            v_start[a * DIM + k] = va;
+            v[a * DIM + k] = new_v * damping;
+        }
+        const REAL rho_a = rho[a];
+        rho[a] = euler ? rho_a + dt * drho[a] : rho_start[a] + R(2.0) * dt * drho[a];
+        rho_start[a] = rho_a;
     }
 #endif
     if (sqrt((double)move2) > largest_move) record_fault(fault, original_id[a], MOVED_TOO_FAR);

@@ -1,9 +1,9 @@
 """advect and the time step on the device (kernels in advect.cu; reference/advect.py).
 
-Velocity Verlet (kick-drift-kick) or the SPHysics predictor-corrector (Monaghan 1989) for
-the fluid, and dt = CFL min(dt_f, dt_cv, dt_body) of Monaghan & Kos (1999), capped by
-0.125 h^2 / nu with laminar viscosity, reduced and computed on the device: the next step
-starts without the host seeing dt.
+Velocity Verlet (kick-drift-kick), the SPHysics predictor-corrector (Monaghan 1989) or the
+three-level Verlet of DualSPHysics for the fluid, and dt = CFL min(dt_f, dt_cv, dt_body) of
+Monaghan & Kos (1999), capped by 0.125 h^2 / nu with laminar viscosity, reduced and computed
+on the device: the next step starts without the host seeing dt.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import numpy as np
 
 from .table import THREADS, blocks_for
 
-KICK, DRIFT, PREDICT, CORRECT, FORCES_ONLY = 0, 1, 2, 3, 4
+KICK, DRIFT, PREDICT, CORRECT, FORCES_ONLY, VERLET_STEP, VERLET_EULER = 0, 1, 2, 3, 4, 5, 6
 PHASES = {"kick": KICK, "drift": DRIFT, "predict": PREDICT, "correct": CORRECT,
-          "forces_only": FORCES_ONLY}
+          "forces_only": FORCES_ONLY, "verlet-step": VERLET_STEP, "verlet-euler": VERLET_EULER}
 REDUCE_THREADS = 256  # advect.cu REDUCE_THREADS
 MAX_REDUCE_BLOCKS = 1024  # advect.cu MAX_REDUCE_BLOCKS
 

@@ -68,7 +68,7 @@ class GpuBackend:
             )
         self.fields = particle_fields(
             particles.dim, self.real, plan.has_walls or plan.has_bodies, plan.has_bodies,
-            params.integrator == "predictor-corrector", bool(getattr(params, "shifting", False)))
+            params.integrator, params.shifting)
         self.memory_needed = check_device_memory(particles.n, cells, self.fields, self.real,
                                                  self.device)
         self.host_particles = particles.copy()
@@ -134,6 +134,16 @@ class GpuBackend:
         force_module.compute_force(self.kernels["force"], self.particles, self.grid_buffer,
                                    self.phys_buffer)
 
+    def compute_rates(self) -> None:
+        """The density rate and the force in one neighbour pass, from the pressure of the
+        density as it stands (integrator 'verlet-dualsphysics'): the Tait pressure first
+        (update_density_pressure with no density step), then compute_force compiled with
+        ONE_PASS, which sums the continuity rate beside the force."""
+        density_module.update_pressure(self.kernels["density"], self.particles,
+                                       self.phys_buffer, self._zero)
+        force_module.compute_force(self.kernels["force"], self.particles, self.grid_buffer,
+                                   self.phys_buffer)
+
     def advect(self, phase: str, dt, t=0.0) -> None:
         """One integrator phase of the fluid at simulated time t (for the settling damping)."""
         advect_module.advect(self.kernels["advect"], self.particles,
@@ -153,6 +163,8 @@ class GpuBackend:
         nothing (large scenes)."""
         from .graph import StepGraph, graphs_enabled
 
+        if self.plan.one_pass:  # its Euler steps fall on every 40th: no fixed pair of steps
+            return None
         return StepGraph(self.particles) if graphs_enabled(self.particles.n) else None
 
     def clock(self, t: float):
@@ -226,12 +238,16 @@ class GpuBackend:
 
     RESTART_FIELDS = ("drho", "acc", "contact_acc", "visc_max", "shift", "n_fluid_neighbours")
 
+    def _restart_fields(self) -> tuple[str, ...]:
+        """RESTART_FIELDS, and v^{n-1}, rho^{n-1} for 'verlet-dualsphysics' (as the reference)."""
+        return self.RESTART_FIELDS + (("v_start", "rho_start") if self.plan.one_pass else ())
+
     def restart_state(self) -> dict[str, np.ndarray]:
         """What a checkpoint needs beyond the particles and bodies (scene order): the last
         evaluation's rates and neighbour counts, the shift, the lost count."""
         st = self.particles
         out = {}
-        for name in self.RESTART_FIELDS:
+        for name in self._restart_fields():
             if st.has(name):
                 out[name] = st.to_scene_order(name)
             else:  # a term this scene does not run: the reference's placeholder shape
@@ -247,9 +263,12 @@ class GpuBackend:
         import cupy
 
         st = self.particles
-        for name in self.RESTART_FIELDS:
+        for name in self._restart_fields():
             if not st.has(name):
                 continue
+            if name not in saved:
+                raise ValueError(f"checkpoint has no field {name!r}: it was not written by "
+                                 f"a {self.params.integrator!r} run")
             target = st.front[name]
             values = np.asarray(saved[name])
             if values.size != target.size:

@@ -6,6 +6,7 @@
 // Defines: SUMMATION (density by summation, else continuity), USE_DELTA (delta-SPH),
 // DELTA_HYDROSTATIC (its hydrostatic part removed, delta_method 'fourtakas'), USE_SHIFTING (Sun et al. 2017 particle shift), and those of sph.cuh.
 #include "sph.cuh"
+#include "continuity.cuh"
 
 extern "C" __global__ void compute_density_rate(
     const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
@@ -71,28 +72,11 @@ extern "C" __global__ void compute_density_rate(
 #else
             // grad_a W_ab = dW/dr r_ab / r
             REAL f = kernel_dwdr(q, P.alpha_d, P.h) / r;
-            // continuity: drho_a/dt = sum_b m_b v_ab . grad_a W_ab
+            // continuity with delta-SPH (continuity.cuh)
             REAL vdotr = R(0.0);
 #pragma unroll
             for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
-            rate += m[b] * vdotr * f;
-#if USE_DELTA
-            // delta-SPH (Molteni & Colagrossi 2009):
-            // + delta h c0 sum_b V_b 2 (rho_a - rho_b) r_ab . grad W / r^2
-            REAL difference = rho_a - rho[b];
-#if DELTA_HYDROSTATIC
-            {
-                // less the hydrostatic difference (Fourtakas et al. 2019):
-                // rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - 1]
-                REAL g_dot_r = R(0.0);
-#pragma unroll
-                for (int k = 0; k < DIM; ++k) g_dot_r += P.gravity[k] * rab[k];
-                difference -= P.rho0 * (pow(R(1.0) + P.rho0 * g_dot_r / P.B,
-                                            R(1.0) / P.gamma) - R(1.0));
-            }
-#endif
-            rate += P.diffusion * (m[b] / rho[b]) * R(2.0) * difference * f;
-#endif
+            add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rab, P);
 #endif
         }
     }

@@ -23,6 +23,12 @@ def compute_density_pressure(kernels, state, grid_buffer, phys_buffer, density_s
         state.x, state.v, state.rho, state.m, state.kind, state.cell_of, state.cell_start,
         state.cell_end, phys_buffer, grid_buffer, state.drho, state.rho_new,
         state.n_fluid_neighbours, state.optional("shift"), np.int32(n)))
-    kernels.update_density_pressure(blocks, (THREADS,), (
+    update_pressure(kernels, state, phys_buffer, density_step)
+
+
+def update_pressure(kernels, state, phys_buffer, density_step) -> None:
+    """rho from the summed density or rho += density_step drho (continuity), then p."""
+    n = state.n
+    kernels.update_density_pressure((blocks_for(n),), (THREADS,), (
         state.rho, state.p, state.drho, state.rho_new, state.kind, state.cell_of, phys_buffer,
         density_step, np.int32(n)))

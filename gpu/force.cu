@@ -9,7 +9,14 @@
 // Body particle k: the reaction of the fluid in `acc`, walls and other bodies in `contact_acc`.
 // Defines: USE_WALLS, USE_BODIES, USE_ARTIFICIAL_VISCOSITY, USE_LAMINAR_VISCOSITY,
 // USE_GRAVITY; a scene without walls or bodies carries no boundary code at all.
+// ONE_PASS (integrator 'verlet-dualsphysics'): the same pass also sums the continuity rate
+// of each fluid particle and counts its fluid neighbours (continuity.cuh, with USE_DELTA and
+// DELTA_HYDROSTATIC as in density.cu), which compute_density_rate does otherwise: the
+// pressure gradient and the density rate then cost one walk over the neighbours, not two.
 #include "sph.cuh"
+#if ONE_PASS
+#include "continuity.cuh"
+#endif
 
 extern "C" __global__ void compute_force(
     const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
@@ -32,6 +39,8 @@ extern "C" __global__ void compute_force(
     REAL* __restrict__ acc,                 // output: (n, DIM) [m/s^2]
     REAL* __restrict__ contact_acc,         // output: (n, DIM) body contact [m/s^2] (USE_BODIES)
     REAL* __restrict__ visc_max,            // output: (n,) max_b |mu_ab| [m/s]
+    REAL* __restrict__ drho,                // output: (n,) continuity rate (ONE_PASS)
+    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours (ONE_PASS)
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
@@ -44,6 +53,10 @@ extern "C" __global__ void compute_force(
         contact_a[k] = R(0.0);
     }
     REAL visc_a = R(0.0);
+#if ONE_PASS
+    REAL rate = R(0.0);
+    int count = 0;
+#endif
     const int kind_a = kind[a];
     bool active = cell_of[a] >= 0 && kind_a != WALL;
 #if !USE_BODIES
@@ -83,6 +96,10 @@ extern "C" __global__ void compute_force(
                     REAL vdotr = R(0.0);
 #pragma unroll
                     for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+#if ONE_PASS
+                    ++count;
+                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rab, P);
+#endif
                     REAL mu = h * vdotr / (r2 + P.eta2);
                     if (fabs(mu) > visc_a) visc_a = fabs(mu);
                     // pressure, with artificial viscosity on approach (Monaghan 1992)
@@ -170,4 +187,10 @@ extern "C" __global__ void compute_force(
 #endif
     }
     visc_max[a] = visc_a;
+#if ONE_PASS
+    if (active && kind_a == FLUID) {
+        drho[a] = rate;
+        n_fluid_neighbours[a] = count;
+    }
+#endif
 }

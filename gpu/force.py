@@ -17,7 +17,8 @@ FORCE_THREADS = 128
 
 
 def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
-    """acc, contact_acc and visc_max of every particle (sorted order)."""
+    """acc, contact_acc and visc_max of every particle (sorted order); compiled with
+    ONE_PASS (integrator 'verlet-dualsphysics'), also drho and n_fluid_neighbours."""
     n = state.n
     kernels.compute_force((blocks_for(n, FORCE_THREADS),), (FORCE_THREADS,), (
         state.x, state.v, state.rho, state.p, state.m, state.kind,
@@ -25,5 +26,6 @@ def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
         state.optional("tangent1"), state.optional("tangent2"),
         state.optional("spacing"), state.optional("curved", np.int8), state.cell_of,
         state.cell_start, state.cell_end, phys_buffer, grid_buffer, state.acc,
-        state.optional("contact_acc"), state.visc_max, np.int32(n)))
+        state.optional("contact_acc"), state.visc_max, state.drho,
+        state.n_fluid_neighbours, np.int32(n)))
 

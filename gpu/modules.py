@@ -38,9 +38,10 @@ STAGE_DEFINES = {
     "density": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "SUMMATION", "USE_DELTA",
                 "DELTA_HYDROSTATIC", "USE_SHIFTING"),
     "force": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
-              "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY"),
+              "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY", "ONE_PASS",
+              "USE_DELTA", "DELTA_HYDROSTATIC"),
     "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
-               "USE_BODIES", "USE_LAMINAR_VISCOSITY"),
+               "VERLET_DUALSPHYSICS", "USE_BODIES", "USE_LAMINAR_VISCOSITY"),
     "body": ("DIM",),
 }
 
@@ -104,6 +105,8 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "USE_GRAVITY": int(any(g != 0.0 for g in params.gravity)),
         "DAMPING": int(params.damping_time > 0),
         "PREDICTOR_CORRECTOR": int(params.integrator == "predictor-corrector"),
+        "VERLET_DUALSPHYSICS": int(plan.one_pass),
+        "ONE_PASS": int(plan.one_pass),
     }
     return SceneConfig(precision, tuple(sorted(defines.items())))
 

@@ -40,8 +40,11 @@ class Field:
 
 
 def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
-                    predictor_corrector: bool, shifting: bool) -> list[Field]:
-    """The arrays that follow the particles through each sort (gathered in build_table)."""
+                    integrator: str, shifting: bool) -> list[Field]:
+    """The arrays that follow the particles through each sort (gathered in build_table).
+
+    x_start, v_start, rho_start: the step's start (predictor-corrector); v_start and
+    rho_start alone hold v^{n-1} and rho^{n-1} for 'verlet-dualsphysics'."""
     fields = [
         Field("x", dim, real), Field("v", dim, real), Field("rho", 0, real),
         Field("p", 0, real), Field("m", 0, real), Field("kind", 0, np.int8),
@@ -56,9 +59,11 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
             fields.append(Field("tangent2", dim, real))
     if has_bodies:
         fields += [Field("body_id", 0, np.int32), Field("contact_acc", dim, real)]
-    if predictor_corrector:
+    if integrator == "predictor-corrector":
         fields += [Field("x_start", dim, real), Field("v_start", dim, real),
                    Field("rho_start", 0, real)]
+    elif integrator == "verlet-dualsphysics":
+        fields += [Field("v_start", dim, real), Field("rho_start", 0, real)]
     if shifting:
         fields.append(Field("shift", dim, real))
     return fields

@@ -1,6 +1,6 @@
 """advect: time integration of the fluid particles and the Monaghan & Kos (1999) time step.
 
-Two second-order integrators (a "step" is one full time step in every speed figure):
+Three second-order integrators (a "step" is one full time step in every speed figure):
 - 'verlet', velocity Verlet / kick-drift-kick, one force evaluation per step:
       kick:  v^{n+1/2} = v^n + dt/2 a^n
              rho += dt/2 drho(x^n, v^{n+1/2})      (density stage, table of x^n)
@@ -17,6 +17,15 @@ Two second-order integrators (a "step" is one full time step in every speed figu
       predict: phi^{n+1/2} = phi^n + dt/2 F(phi^n)                   (then evaluate at n+1/2)
       correct: phi^{n+1/2} = phi^n + dt/2 F(phi^{n+1/2}); phi^{n+1} = 2 phi^{n+1/2} - phi^n
   with x corrected from the corrected velocity, x^{n+1/2} = x^n + dt/2 v^{n+1/2}.
+- 'verlet-dualsphysics', the three-level Verlet of DualSPHysics (Verlet 1967; Dominguez et
+  al. 2022), one neighbour pass per step (the density rate and the acceleration together,
+  the pressure from rho^n):
+      verlet-step:  x^{n+1} = x^n + dt v^n + dt^2/2 a^n
+                    v^{n+1} = v^{n-1} + 2 dt a^n,  rho^{n+1} = rho^{n-1} + 2 dt drho^n
+      verlet-euler: v^{n+1} = v^n + dt a^n,  rho^{n+1} = rho^n + dt drho^n (x as above),
+  the Euler form at the first step and every 40th (scene.VERLET_EULER_EVERY), which keeps
+  the odd and the even steps' sequences from drifting apart; v_start and rho_start hold
+  v^{n-1} and rho^{n-1}.
 Density is integrated only with the continuity method; summation recomputes it.
 """
 
@@ -27,7 +36,7 @@ from numba import njit, prange
 
 from ..particles import FLUID
 
-KICK, DRIFT, PREDICT, CORRECT, FORCES_ONLY = 0, 1, 2, 3, 4
+KICK, DRIFT, PREDICT, CORRECT, FORCES_ONLY, VERLET_STEP, VERLET_EULER = 0, 1, 2, 3, 4, 5, 6
 NONE_FAR = np.iinfo(np.int64).max  # no particle moved too far (above every index)
 PHASES = {
     "kick": KICK,
@@ -35,6 +44,8 @@ PHASES = {
     "predict": PREDICT,
     "correct": CORRECT,
     "forces_only": FORCES_ONLY,  # sum body forces after an evaluation, move nothing
+    "verlet-step": VERLET_STEP,
+    "verlet-euler": VERLET_EULER,
 }
 
 
@@ -52,7 +63,7 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
     the settling phase, `damping_time`); with `shifting`, the drift (or the correction)
     also moves each fluid particle by its shift (N, d) from the last density pass;
     x_start, v_start, rho_start hold the step's start
-    state (predictor-corrector).
+    state (predictor-corrector); v_start, rho_start the previous step's (verlet-dualsphysics).
 
     Each particle updates only its own entries and the lowest index is a min-reduction, so
     reference/parallel.py compiles this same function with parallel=True; compiled as here
@@ -89,6 +100,23 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
             rho_start[a] = rho[a]
             if continuity:
                 rho[a] += half * drho[a]
+        elif phase == VERLET_STEP or phase == VERLET_EULER:
+            for k in range(dim):
+                step = dt * v[a, k] + half * dt * acc[a, k]
+                x[a, k] += step
+                move2 += step * step
+                if phase == VERLET_EULER:
+                    new_v = v[a, k] + dt * acc[a, k]
+                else:
+                    new_v = v_start[a, k] + 2.0 * dt * acc[a, k]
+                v_start[a, k] = v[a, k]
+                v[a, k] = new_v * damping
+            if phase == VERLET_EULER:
+                new_rho = rho[a] + dt * drho[a]
+            else:
+                new_rho = rho_start[a] + 2.0 * dt * drho[a]
+            rho_start[a] = rho[a]
+            rho[a] = new_rho
         else:  # CORRECT
             for k in range(dim):
                 v_half = v_start[a, k] + half * acc[a, k]

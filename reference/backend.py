@@ -96,11 +96,19 @@ class ReferenceBackend:
                          self.next_in_cell, self.cell_of, self.phys, self.acc,
                          self.contact_acc, self.visc_max, self.blocks)
 
+    def compute_rates(self) -> None:
+        """The density rate and the force at the same positions, from the pressure of the
+        density as it stands (integrator 'verlet-dualsphysics'). Here the two sums of the
+        stages above, one after the other; the GPU takes them in one neighbour pass."""
+        self.compute_density_pressure(0.0)
+        self.compute_force()
+
     def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
         """One integrator phase of the fluid at simulated time t (for the settling damping)."""
         pt = self.particles
         damping = 1.0
-        if t < self.params.damping_time and phase in ("kick", "correct"):
+        if t < self.params.damping_time and phase in ("kick", "correct", "verlet-step",
+                                                       "verlet-euler"):
             share = 0.5 if phase == "kick" else 1.0
             damping = math.exp(-self.params.damping_rate(t) * share * dt)
         first_far = self.advect_stage(
@@ -170,16 +178,26 @@ class ReferenceBackend:
         return {"drho": self.drho.copy(), "acc": self.acc.copy(),
                 "contact_acc": self.contact_acc.copy(), "visc_max": self.visc_max.copy()}
 
+    def _restart_fields(self) -> tuple[str, ...]:
+        """The arrays a checkpoint carries: the last evaluation's rates and neighbour
+        counts, the shift, and v^{n-1}, rho^{n-1} for 'verlet-dualsphysics'."""
+        fields = ("drho", "acc", "contact_acc", "visc_max", "shift", "n_fluid_neighbours")
+        return fields + (("v_start", "rho_start") if self.plan.one_pass else ())
+
     def restart_state(self) -> dict[str, np.ndarray]:
         """What a checkpoint needs beyond the particles and bodies to continue the run
-        bit-identically: the last evaluation's rates and neighbour counts, the shift."""
-        return {**self.derivatives(), "shift": self.shift.copy(),
-                "n_fluid_neighbours": self.n_fluid_neighbours.copy(), "lost": np.array(self.lost)}
+        bit-identically (`_restart_fields`) and the lost count."""
+        out = {name: getattr(self, name).copy() for name in self._restart_fields()}
+        out["lost"] = np.array(self.lost)
+        return out
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         """Load `restart_state()` arrays back (after construction from the saved particles)."""
         self.build_table()  # the table and cell_of of the saved positions
-        for name in ("drho", "acc", "contact_acc", "visc_max", "shift", "n_fluid_neighbours"):
+        for name in self._restart_fields():
+            if name not in saved:
+                raise ValueError(f"checkpoint has no field {name!r}: it was not written by "
+                                 f"a {self.params.integrator!r} run")
             target = getattr(self, name)
             if saved[name].shape != target.shape:
                 raise ValueError(f"checkpoint field {name!r} has shape {saved[name].shape}, "

@@ -108,6 +108,30 @@ def test_hydrostatic_density_diffusion_stages_match_reference():
     sim.run(1e9, max_steps=100, progress=False)
     errors = compare_stages(sim)
     assert errors["drho"] <= STAGE_RTOL
+@pytest.mark.parametrize("dim", [2, 3])
+def test_one_pass_rates_match_reference(dim):
+    """integrator 'verlet-dualsphysics': compute_rates (on the GPU the force kernel compiled
+    with ONE_PASS, which also sums the continuity rate) gives the reference's pressure,
+    density rate, neighbour counts and acceleration, from a dam break 60 steps in."""
+    dx = 0.0146 if dim == 2 else 0.0292
+    sim = Simulation(cases.get("dam-break", dim, dx=dx, integrator="verlet-dualsphysics"),
+                     backend="reference")
+    sim.run(1e9, max_steps=60, progress=False)
+    ref = sim.backend
+    gpu = gpu_backend_from(sim)
+    for backend in (ref, gpu):
+        backend.build_table()
+        backend.compute_rates()
+    ref_rates, gpu_rates = ref.derivatives(), gpu.derivatives()
+    errors = {name: relative_max_error(gpu_rates[name], ref_rates[name])
+              for name in ("drho", "acc", "visc_max")}
+    errors["p"] = relative_max_error(gpu.state()[0].p, ref.state()[0].p)
+    print("one-pass errors:", {k: f"{v:.2e}" for k, v in errors.items()})
+    assert np.array_equal(gpu.fluid_neighbour_counts(), ref.fluid_neighbour_counts())
+    for name, error in errors.items():
+        assert error <= STAGE_RTOL, (name, error)
+
+
 def test_stages_match_reference_where_dam_break_wave_pushes_box_2d():
     """2D: once the dam-break wave reaches the box resting on the floor downstream
     (hydrodynamic force above 1% of its weight, a torque well above rounding), every stage
@@ -164,11 +188,17 @@ WHOLE_RUNS = [
     ("taylor-green", 3, {"dx": 2 * np.pi / 12}),
     # periodic wrap at the half step of the predictor-corrector (the move check spans it)
     ("taylor-green", 2, {"dx": 0.04, "integrator": "predictor-corrector"}),
+    # the one-pass force kernel (ONE_PASS) and the three-level Verlet with its Euler steps
+    ("dam-break", 2, {"dx": 0.0146, "integrator": "verlet-dualsphysics"}),
+    ("dam-break", 3, {"dx": 0.0292, "integrator": "verlet-dualsphysics"}),
+    ("hydrostatic", 2, {"dx": 0.025, "integrator": "verlet-dualsphysics",
+                        "delta_method": "fourtakas", "damping_time": 0.05}),
 ]
+_INTEGRATOR_IDS = {"predictor-corrector": "-pc", "verlet-dualsphysics": "-vd"}
 
 
 @pytest.mark.parametrize("name,dim,params", WHOLE_RUNS,
-                         ids=[f"{n}-{d}d" + ("-pc" if "integrator" in p else "")
+                         ids=[f"{n}-{d}d" + _INTEGRATOR_IDS.get(p.get("integrator"), "")
                               for n, d, p in WHOLE_RUNS])
 def test_whole_run_positions_match_reference_float64(name, dim, params):
     """200 steps on both backends: the same number of steps and positions within 1e-8 of

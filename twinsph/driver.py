@@ -1,7 +1,8 @@
 """The driver: set a scene up, run the time loop through the stage interface, record.
 
 The driver knows a backend only through its stages (`build_table`,
-`compute_density_pressure`, `compute_force`, `advect`, `move_body`) and a few read-outs
+`compute_density_pressure`, `compute_force`, `advect`, `move_body`; `compute_rates`, both
+pair sums in one neighbour pass, for the 'verlet-dualsphysics' integrator) and a few read-outs
 (`time_step`, `check`, `state`). The integrator's phases are spelled out once, here, for
 both backends.
 """
@@ -24,7 +25,7 @@ from .geometry import build_particles, default_domain
 from .particles import BODY, FLUID, WALL, Particles
 from .plan import STAGES, StagePlan, make_plan
 from .recorder import Recorder
-from .scene import Parameters, Scene
+from .scene import VERLET_EULER_EVERY, Parameters, Scene
 
 
 @dataclass
@@ -108,7 +109,7 @@ class Simulation:
             "wall": particles.count(WALL),
             "body": particles.count(BODY),
         }
-        self.stage_times = {s: 0.0 for s in STAGES}
+        self.stage_times = {s: 0.0 for s in (*STAGES, *self.plan.stages)}
 
     @classmethod
     def from_checkpoint(cls, path, backend: str | None = None,
@@ -146,6 +147,9 @@ class Simulation:
 
     def _evaluate(self, density_step=0.0) -> None:
         self._stage("build_table")
+        if self.plan.one_pass:
+            self._stage("compute_rates")
+            return
         self._stage("compute_density_pressure", density_step)
         self._stage("compute_force")
 
@@ -169,6 +173,13 @@ class Simulation:
             self._update("drift", dt)
             self._evaluate(density_step=half_dt)
             self._update("kick", dt)
+        elif self.plan.one_pass:
+            # DualSPHysics's Verlet: phi^{n+1} = phi^{n-1} + 2 dt F^n, and an Euler step
+            # phi^{n+1} = phi^n + dt F^n at the first step and every VERLET_EULER_EVERY-th,
+            # which ties the odd and even sequences together (reference/advect.py)
+            euler = self.steps % VERLET_EULER_EVERY == 0
+            self._update("verlet-euler" if euler else "verlet-step", dt)
+            self._evaluate()
         else:
             self._update("predict", dt)
             self._evaluate()

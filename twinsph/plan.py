@@ -13,6 +13,8 @@ from .particles import BODY, WALL, Particles
 from .scene import Parameters
 
 STAGES = ("build_table", "compute_density_pressure", "compute_force", "advect", "move_body")
+#: integrator 'verlet-dualsphysics': the density rate and the force in one neighbour pass
+ONE_PASS_STAGES = ("build_table", "compute_rates", "advect")
 
 
 @dataclass(frozen=True)
@@ -26,7 +28,14 @@ class StagePlan:
 
     @property
     def stages(self) -> tuple[str, ...]:
+        if self.one_pass:
+            return ONE_PASS_STAGES
         return tuple(s for s in STAGES if s != "move_body" or self.has_bodies)
+
+    @property
+    def one_pass(self) -> bool:
+        """Density rate and force from one neighbour pass (integrator 'verlet-dualsphysics')."""
+        return self.integrator == "verlet-dualsphysics"
 
     @property
     def evaluations_per_step(self) -> int:
@@ -86,5 +95,12 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
     }
     if has_bodies:
         terms["move_body"] = ["force and torque sums", "rigid update"]
+    if params.integrator == "verlet-dualsphysics":
+        rate_terms = [t for t in density_terms if t != "Tait pressure"]
+        terms["compute_rates"] = (["Tait pressure", "one neighbour pass:"] + rate_terms
+                                  + force_terms)
+        del terms["compute_density_pressure"], terms["compute_force"]
+        terms["advect"] = ["verlet-dualsphysics (Euler step every 40)",
+                           "Monaghan & Kos (1999) adaptive time step"]
     return StagePlan(params.dim, params.integrator, params.density_method, has_walls,
                      has_bodies, terms)

@@ -19,7 +19,10 @@ from typing import Any
 KERNELS = ("wendland", "cubic")
 DENSITY_METHODS = ("continuity", "summation")
 DELTA_METHODS = ("molteni", "fourtakas")
-INTEGRATORS = ("verlet", "predictor-corrector")
+INTEGRATORS = ("verlet", "predictor-corrector", "verlet-dualsphysics")
+#: verlet-dualsphysics: an Euler step in place of the three-level step every this many steps
+#: (and at the first), as DualSPHysics does (its VerletSteps, default 40).
+VERLET_EULER_EVERY = 40
 ON_LEAVE = ("stop", "drop")
 BODY_SHAPES = {2: ("circle", "rectangle"), 3: ("sphere", "box")}
 
@@ -42,7 +45,10 @@ PARAMETER_DOCS: dict[str, str] = {
     "delta_method": "density diffusion form: 'molteni' (Molteni & Colagrossi 2009, default) or "
     "'fourtakas' (the same less its hydrostatic part, rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - "
     "1], as in Fourtakas et al. 2019, so that water at rest does not diffuse)",
-    "integrator": "'verlet' (kick-drift-kick, default) or 'predictor-corrector' (SPHysics)",
+    "integrator": "'verlet' (kick-drift-kick, default), 'predictor-corrector' (SPHysics) or "
+    "'verlet-dualsphysics' (the three-level Verlet of DualSPHysics, v^{n+1} = v^{n-1} + 2 dt "
+    "a^n with an Euler step every 40: one neighbour pass per step, continuity density, no "
+    "bodies, no shifting)",
     "gravity": "gravity vector [m/s^2]; default (0, -9.81) or (0, -9.81, 0)",
     "cfl": "Courant number of the Monaghan & Kos (1999) time step; default 0.2",
     "periodic": "periodic axes, e.g. (0, 1); default none (needs domain bounds on those axes)",
@@ -346,6 +352,18 @@ class Scene:
         if alpha is None:
             alpha = 0.0 if nu > 0 else 0.02
         h_over_dx = p.get("h_over_dx") or DEFAULT_H_OVER_DX[kernel]
+        integrator = p.get("integrator", "verlet")
+        if integrator == "verlet-dualsphysics":
+            # its one neighbour pass takes the density rate and the force together, from the
+            # density of the step's start: no summation, no shift, no body phases
+            if p.get("density_method", "continuity") != "continuity":
+                raise _fail("density_method", p["density_method"],
+                            "integrator 'verlet-dualsphysics' needs 'continuity'")
+            if p.get("shifting"):
+                raise _fail("shifting", True, "integrator 'verlet-dualsphysics' has no shift")
+            if self.bodies:
+                raise _fail("integrator", integrator,
+                            "a scene with bodies needs 'verlet' or 'predictor-corrector'")
         if p.get("shifting") and u_ref <= 0:
             raise _fail("shifting", True,
                         "particle shifting needs u_ref > 0 (it sets Ma = u_ref/c0)")
@@ -369,7 +387,7 @@ class Scene:
             density_method=p.get("density_method", "continuity"),
             delta=p.get("delta", 0.1),
             delta_method=p.get("delta_method", "molteni"),
-            integrator=p.get("integrator", "verlet"),
+            integrator=integrator,
             gravity=tuple(gravity),
             cfl=p.get("cfl", 0.2),
             periodic=periodic,

@@ -1,0 +1,115 @@
+"""integrator='verlet-dualsphysics': DualSPHysics's three-level Verlet with one neighbour pass
+per step (reference/advect.py), on the reference: the update formulas, the Euler step every
+VERLET_EULER_EVERY steps, what it refuses, momentum, restart and the dam break beside the
+default integrator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import twinsph
+from twinsph import cases
+from twinsph.checkpoint import write_checkpoint
+from twinsph.scene import VERLET_EULER_EVERY
+
+
+def test_steps_follow_the_three_level_formulas_with_euler_steps_between():
+    """From the saved x^n, v^n, v^{n-1}, rho^n, rho^{n-1} and the rates of x^n, each step
+    gives x^{n+1} = x^n + dt v^n + dt^2/2 a^n and v^{n+1} = v^{n-1} + 2 dt a^n
+    (rho likewise), except steps 0, 40, 80, ...: v^{n+1} = v^n + dt a^n."""
+    scene = cases.get("dam-break", 2, dx=0.0146, integrator="verlet-dualsphysics")
+    sim = twinsph.Simulation(scene, backend="reference")
+    be = sim.backend
+    fluid = be.particles.kind == 0
+    checked = {"euler": 0, "verlet": 0}
+    v_previous = rho_previous = None
+    while sim.steps < VERLET_EULER_EVERY + 3:
+        x, v, rho = be.particles.x.copy(), be.particles.v.copy(), be.particles.rho.copy()
+        acc, drho, dt = be.acc.copy(), be.drho.copy(), sim.dt
+        euler = sim.steps % VERLET_EULER_EVERY == 0
+        sim.run(1e9, max_steps=1, progress=False)
+        new = be.particles
+        np.testing.assert_allclose(new.x[fluid], (x + dt * v + 0.5 * dt * dt * acc)[fluid],
+                                   rtol=0, atol=1e-15)
+        if euler:
+            v_expected, rho_expected = v + dt * acc, rho + dt * drho
+        else:
+            v_expected = v_previous + 2 * dt * acc
+            rho_expected = rho_previous + 2 * dt * drho
+        np.testing.assert_allclose(new.v[fluid], v_expected[fluid], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(new.rho[fluid], rho_expected[fluid], rtol=1e-15, atol=0)
+        checked["euler" if euler else "verlet"] += 1
+        v_previous, rho_previous = v, rho
+    assert checked == {"euler": 2, "verlet": VERLET_EULER_EVERY + 1}
+
+
+def test_plan_runs_one_neighbour_pass_and_records_its_stage_time():
+    scene = cases.get("dam-break", 2, dx=0.0292, integrator="verlet-dualsphysics")
+    result = twinsph.simulate(scene, backend="reference", t_end=0.01, progress=False)
+    assert result.plan.stages == ("build_table", "compute_rates", "advect")
+    assert "one neighbour pass:" in result.plan.terms["compute_rates"]
+    assert result.stage_times["compute_rates"] > 0
+    assert result.stage_times["compute_density_pressure"] == 0.0
+    assert result.stage_times["compute_force"] == 0.0
+
+
+@pytest.mark.parametrize("field,value,case,extra", [
+    ("density_method", "summation", "dam-break", {}),
+    ("shifting", True, "taylor-green", {}),
+    ("integrator", "verlet-dualsphysics", "water-entry", {}),
+])
+def test_what_it_cannot_run_is_refused_naming_the_field(field, value, case, extra):
+    params = {"integrator": "verlet-dualsphysics", field: value, **extra}
+    with pytest.raises(ValueError, match=field) as raised:
+        twinsph.Simulation(cases.get(case, 2, **params), backend="reference")
+    assert str(value) in str(raised.value)
+
+
+def test_closed_periodic_box_conserves_momentum():
+    """Random velocities in a periodic box, no gravity: the total momentum after 200 steps
+    equals the initial to 1e-12 of N m max|v| (as the default integrator, issue 2)."""
+    rng = np.random.default_rng(3)
+    dx, n_side = 0.05, 12
+    side = dx * n_side
+    scene = twinsph.Scene(2, dx, gravity=(0.0, 0.0), c0=20.0, periodic=(0, 1),
+                          domain=((0.0, 0.0), (side, side)), integrator="verlet-dualsphysics")
+    grid = (np.stack(np.meshgrid(np.arange(n_side), np.arange(n_side)), -1).reshape(-1, 2)
+            + 0.5) * dx
+    velocities = rng.normal(0.0, 0.5, grid.shape)
+    scene.add_fluid_particles(grid, velocities)
+    sim = twinsph.Simulation(scene, backend="reference")
+    pt = sim.backend.particles
+    before = (pt.m[:, None] * pt.v).sum(axis=0)
+    scale = pt.n * pt.m.max() * np.abs(pt.v).max()
+    sim.run(1e9, max_steps=200, progress=False)
+    after = (pt.m[:, None] * pt.v).sum(axis=0)
+    assert np.abs(after - before).max() <= 1e-12 * scale
+
+
+def test_restart_mid_cycle_ends_bit_identical(tmp_path):
+    """A checkpoint taken between two Euler steps carries v^{n-1} and rho^{n-1}: the
+    restarted run ends where the uninterrupted one does, to the bit."""
+    scene = cases.get("dam-break", 2, dx=0.0146, integrator="verlet-dualsphysics")
+    whole = twinsph.Simulation(scene, backend="reference")
+    whole.run(1e9, progress=False, max_steps=90)
+    first = twinsph.Simulation(scene, backend="reference")
+    first.run(1e9, progress=False, max_steps=53)
+    second = twinsph.Simulation.from_checkpoint(write_checkpoint(tmp_path / "c.npz", first))
+    second.run(1e9, progress=False, max_steps=37)
+    a, b = whole.backend.state()[0], second.backend.state()[0]
+    for name in ("x", "v", "rho", "p"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert (whole.t, whole.steps) == (second.t, second.steps)
+
+
+def test_dam_break_front_follows_the_default_integrator():
+    """The surge front at t = 0.25 s (dx = a/10) within 2 dx of velocity Verlet's: the same
+    physics through another integrator."""
+    fronts = {}
+    for integrator in ("verlet", "verlet-dualsphysics"):
+        scene = cases.get("dam-break", 2, dx=0.0146, integrator=integrator)
+        sim = twinsph.Simulation(scene, backend="reference")
+        sim.run(0.25, progress=False)
+        fronts[integrator] = sim.backend.front_position()
+    assert abs(fronts["verlet"] - fronts["verlet-dualsphysics"]) <= 2 * 0.0146, fronts
