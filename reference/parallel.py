@@ -191,10 +191,10 @@ class ParallelBackend(ReferenceBackend):
         return {k: self.in_original_order(v) for k, v in super().derivatives().items()}
 
     def restart_state(self) -> dict[str, np.ndarray]:
-        saved = super().restart_state()  # its derivatives come from self.derivatives()
-        saved["n_fluid_neighbours"] = self.in_original_order(self.n_fluid_neighbours)
-        if self.shift.shape[0] == self.particles.n:
-            saved["shift"] = self.in_original_order(self.shift)
+        saved = super().restart_state()  # in storage order: put back in the reference's
+        for name in self._restart_fields():
+            if saved[name].shape[0] == self.particles.n:  # not a (1, d) placeholder
+                saved[name] = self.in_original_order(saved[name])
         return saved
 
     def neighbour_pairs(self) -> np.ndarray:
