@@ -62,7 +62,7 @@ extern "C" __global__ void compute_density_rate(
                 REAL ratio = kernel_w(q, P.alpha_d) / P.w_dx;
                 REAL ratio2 = ratio * ratio;  // ratio**4 by squaring, as Numba computes it
                 REAL weight = (m[b] / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
-                              (kernel_dwdr(q, P.alpha_d, P.h) / r);
+                              gradient_factor(r, P.alpha_d, P.h);
 #pragma unroll
                 for (int k = 0; k < DIM; ++k) gradient_c[k] += weight * rab[k];
             }
@@ -70,8 +70,8 @@ extern "C" __global__ void compute_density_rate(
 #if SUMMATION
             rho_sum += m[b] * kernel_w(q, P.alpha_d);
 #else
-            // grad_a W_ab = dW/dr r_ab / r
-            REAL f = kernel_dwdr(q, P.alpha_d, P.h) / r;
+            // grad_a W_ab = f r_ab
+            REAL f = gradient_factor(r, P.alpha_d, P.h);
             // continuity with delta-SPH (continuity.cuh)
             REAL vdotr = R(0.0);
 #pragma unroll

@@ -92,7 +92,7 @@ extern "C" __global__ void compute_force(
                 const int kind_b = kind[b];
                 if (is_fluid && kind_b == FLUID) {
                     REAL r = sqrt(r2);
-                    REAL f = kernel_dwdr(r / h, P.alpha_d, h) / r;
+                    REAL f = gradient_factor(r, P.alpha_d, h);
                     REAL vdotr = R(0.0);
 #pragma unroll
                     for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];

@@ -104,6 +104,13 @@ __device__ __forceinline__ REAL kernel_dwdr(REAL q, REAL alpha_d, REAL h) {
 #endif
 }
 
+// grad_a W_ab = f r_ab with f = (dW/dr) / r. At r = 0 the gradient of a radial kernel is zero
+// (dW/dr ~ r there), so a coincident pair, which float32 positions can reach exactly, adds
+// nothing instead of 0/0 (reference/kernels.py gradient_factor).
+__device__ __forceinline__ REAL gradient_factor(REAL r, REAL alpha_d, REAL h) {
+    return r > R(0.0) ? kernel_dwdr(r / h, alpha_d, h) / r : R(0.0);
+}
+
 // ------------------------------------------------------------------ free and periodic space
 // The one place where wrap-around lives (reference/periodic.py).
 __device__ __forceinline__ REAL minimum_image(REAL d, REAL length) {

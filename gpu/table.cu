@@ -43,7 +43,11 @@ extern "C" __global__ void calc_hash(
         if (PERIODIC_MASK & (1 << k)) {
             double m = fmod((double)x[i * DIM + k] - G.lo[k], G.box_length[k]);
             if (m != 0.0 && m < 0.0) m += G.box_length[k];
-            x[i * DIM + k] = (REAL)(G.lo[k] + m);
+            REAL wrapped = (REAL)(G.lo[k] + m);
+            // rounding (to float32 above all) can put lo + m on hi itself, which is lo on
+            // this axis: take lo, as the reference does
+            if ((double)wrapped >= G.lo[k] + G.box_length[k]) wrapped = (REAL)G.lo[k];
+            x[i * DIM + k] = wrapped;
         }
     }
 #endif

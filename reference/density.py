@@ -7,7 +7,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..particles import FLUID
-from .kernels import kernel_dwdr, kernel_w
+from .kernels import gradient_factor, kernel_w
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 
@@ -55,15 +55,15 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                             # sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4
                             ratio = kernel_w(phys.kernel_id, q, phys.alpha_d) / phys.w_dx
                             weight = (m[b] / rho[b]) * (1.0 + 0.2 * ratio**4) * (
-                                kernel_dwdr(phys.kernel_id, q, phys.alpha_d, phys.h) / r
+                                gradient_factor(phys.kernel_id, r, phys.alpha_d, phys.h)
                             )
                             for k in range(dim):
                                 gradient_c[k] += weight * rab[k]
                         if phys.summation:
                             rho_sum += m[b] * kernel_w(phys.kernel_id, q, phys.alpha_d)
                         else:
-                            # grad_a W_ab = dW/dr r_ab / r
-                            f = kernel_dwdr(phys.kernel_id, q, phys.alpha_d, phys.h) / r
+                            # grad_a W_ab = f r_ab
+                            f = gradient_factor(phys.kernel_id, r, phys.alpha_d, phys.h)
                             # continuity: drho_a/dt = sum_b m_b v_ab . grad_a W_ab
                             vdotr = 0.0
                             for k in range(dim):

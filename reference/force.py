@@ -15,7 +15,7 @@ from numba import njit, prange
 
 from ..particles import BODY, FLUID, WALL
 from .boundary import boundary_strength
-from .kernels import kernel_dwdr
+from .kernels import gradient_factor
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 
@@ -60,7 +60,7 @@ def force_sums(
                 kb = kind[b]
                 if is_fluid and kb == FLUID:
                     r = np.sqrt(r2)
-                    f = kernel_dwdr(phys.kernel_id, r / h, phys.alpha_d, h) / r
+                    f = gradient_factor(phys.kernel_id, r, phys.alpha_d, h)
                     vdotr = 0.0
                     for k in range(dim):
                         vdotr += (v[a, k] - v[b, k]) * rab[k]

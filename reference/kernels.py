@@ -51,3 +51,12 @@ def kernel_dwdr(kernel_id, q, alpha_d, h):
         return alpha_d * (-3.0 * q + 2.25 * q * q) / h
     s = 2.0 - q
     return alpha_d * (-0.75 * s * s) / h
+
+
+@njit(cache=True, inline="always")
+def gradient_factor(kernel_id, r, alpha_d, h):
+    """f = (dW/dr) / r, so that grad_a W_ab = f r_ab. Zero at r = 0, where the gradient of a
+    radial kernel vanishes (dW/dr ~ r): a coincident pair adds nothing instead of 0/0."""
+    if r <= 0.0:
+        return 0.0
+    return kernel_dwdr(kernel_id, r / h, alpha_d, h) / r

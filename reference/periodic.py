@@ -36,4 +36,6 @@ def wrap_into_box(x, periodic, lo, box_length):
     for i in range(x.shape[0]):
         for k in range(x.shape[1]):
             if periodic[k]:
-                x[i, k] = lo[k] + (x[i, k] - lo[k]) % box_length[k]
+                wrapped = lo[k] + (x[i, k] - lo[k]) % box_length[k]
+                # rounding can put it on hi itself, which is lo on this axis
+                x[i, k] = wrapped if wrapped < lo[k] + box_length[k] else lo[k]

@@ -35,7 +35,7 @@ from numba import njit
 
 from ..grid import make_grid, n_cells
 from ..particles import FLUID, LOST
-from .kernels import KERNEL_IDS, kernel_dwdr, kernel_norm
+from .kernels import KERNEL_IDS, gradient_factor, kernel_norm
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, build_table, neighbour_cells
 
@@ -119,7 +119,7 @@ def find_surface(x, kind, grid, head, next_in_cell, cell_of, kernel_id, h, alpha
                     r2 = pair_vector(x, a, b, periodic, box_length, rab)
                     if r2 < support2 and r2 > 0.0:
                         r = np.sqrt(r2)
-                        f = kernel_dwdr(kernel_id, r / h, alpha_d, h) / r
+                        f = gradient_factor(kernel_id, r, alpha_d, h)
                         for k in range(dim):
                             gradient[k] += f * rab[k]  # grad_a W_ab = dW/dr x_ab / r
                             for m in range(dim):

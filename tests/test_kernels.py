@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from twinsph.reference.kernels import CUBIC, WENDLAND, kernel_dwdr, kernel_norm, kernel_w
+from twinsph.reference.kernels import (
+    CUBIC,
+    WENDLAND,
+    gradient_factor,
+    kernel_dwdr,
+    kernel_norm,
+    kernel_w,
+)
 
 KERNELS = [pytest.param(WENDLAND, id="wendland"), pytest.param(CUBIC, id="cubic")]
 
@@ -90,3 +97,16 @@ def test_dwdr_is_zero_at_the_centre(kernel_id, dim):
     h = 0.02
     alpha_d = kernel_norm(kernel_id, dim, h)
     assert kernel_dwdr(kernel_id, 0.0, alpha_d, h) == 0.0
+
+
+@pytest.mark.parametrize("kernel_id", KERNELS)
+def test_gradient_factor_is_dwdr_over_r_and_zero_for_a_coincident_pair(kernel_id):
+    """f = (dW/dr)/r tends to a finite limit as r -> 0 and is taken as 0 at r = 0 (the
+    gradient vanishes there): two particles on the same spot, which float32 positions can
+    reach exactly, must not give 0/0."""
+    h = 0.02
+    alpha_d = kernel_norm(kernel_id, 2, h)
+    for r in (1e-9, 0.3 * h, 1.7 * h):
+        assert gradient_factor(kernel_id, r, alpha_d, h) == pytest.approx(
+            kernel_dwdr(kernel_id, r / h, alpha_d, h) / r, rel=1e-15)
+    assert gradient_factor(kernel_id, 0.0, alpha_d, h) == 0.0

@@ -333,3 +333,16 @@ def test_candidates_per_particle_do_not_grow_with_n_on_periodic_lattices_2d():
 def test_candidates_per_particle_do_not_grow_with_n_on_periodic_lattices_3d():
     # 2 x 2 x 2 particles per cell; N = (2 k)^3 from 1000 to 97336
     _assert_linear([_mean_candidates(3, k, per_cell_per_axis=2) for k in (5, 10, 18, 23)])
+
+
+def test_wrap_into_box_never_puts_a_position_on_the_far_face():
+    """Just below lo, lo + (x - lo) mod L rounds to hi itself, which has no cell: the wrap
+    takes lo, the same point on a periodic axis (the GPU kernel does the same in float32)."""
+    from twinsph.reference.periodic import wrap_into_box
+
+    lo, length = np.array([0.0, -0.5]), np.array([1.0, 1.0])
+    x = np.array([[-1e-20, 0.25], [0.5, -0.5 - 1e-20], [1.25, 0.75]])
+    wrap_into_box(x, np.array([True, True]), lo, length)
+    assert np.all(x >= lo) and np.all(x < lo + length), x
+    assert x[0, 0] == 0.0 and x[1, 1] == -0.5
+    assert x[2].tolist() == [0.25, -0.25]
