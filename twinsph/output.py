@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 import platform
 import subprocess
 from pathlib import Path
@@ -17,7 +18,12 @@ SNAPSHOT_FIELDS = ("x", "v", "rho", "p", "kind", "body_id")
 
 
 def git_commit() -> str:
-    """The commit of the checkout twinsph runs from, or 'unknown' (installed from a wheel)."""
+    """The commit of the checkout twinsph runs from, or 'unknown' (installed from a wheel).
+    TWINSPH_GIT_COMMIT, where set, wins: a copy of the tree on another machine (the device)
+    may carry no git, or one that is not the copy's."""
+    given = os.environ.get("TWINSPH_GIT_COMMIT")
+    if given:
+        return given
     here = Path(__file__).resolve().parent
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
