@@ -2,6 +2,7 @@
 
     python -m benchmarks.speedup [--dim 2] [--sizes 1e4 3e4 1e5 3e5 1e6]
     python -m benchmarks.speedup --plot-only benchmarks/results/speedup-2d-<card>.json
+    python -m benchmarks.speedup --from-gpu-bench benchmarks/results/gpu_bench-<card>.json
 
 All three are timed in one run on the same machine (the reference on one of its cores), on
 the same dam break, velocity Verlet, one force evaluation per step (benchmarks/timing.py):
@@ -50,8 +51,31 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default=None, help="JSON file or folder")
     parser.add_argument("--figure", default=str(FIGURE), help="'' for no figure")
     parser.add_argument("--plot-only", default=None, metavar="JSON")
+    parser.add_argument("--from-gpu-bench", default=None, metavar="JSON",
+                        help="a gpu_check.sh gpu_bench.json: its h/dx = 1.5 rows")
     parser.add_argument("--commit", default=None)
     args = parser.parse_args(argv)
+    if args.from_gpu_bench:
+        bench = json.loads(Path(args.from_gpu_bench).read_text())
+        record = {key: bench.get(key) for key in ("card", "date", "command", "git_commit")}
+        record.update({"benchmark": "speedup", "dim": 2, "case": bench["case"],
+                       "from": args.from_gpu_bench, "timing": bench["timing"],
+                       "cpu": "the GPU machine's host CPU",
+                       "integrator": "verlet (one force evaluation per step)",
+                       "reference_threads": 1,
+                       "rows": [r for r in bench["rows"] if r.get("h_over_dx", 1.5) == 1.5]})
+        record["speedup"] = speedups(record["rows"])
+        card = str(record["card"]).replace("NVIDIA ", "").replace(" ", "-")
+        path = Path(args.out or Path(args.from_gpu_bench).parent
+                    / f"speedup-2d-{card}-{str(record['date'])[:10]}.json")
+        path.write_text(json.dumps(record, indent=2))
+        print(f"wrote {path}")
+        for precision, points in record["speedup"].items():
+            print(f"speed-up {precision}: " + ", ".join(
+                f"N={p['n_particles']} {p['speedup']:.0f}x" for p in points))
+        if args.figure:
+            print(f"wrote {plot_speedup(record, args.figure)}")
+        return 0
     if args.plot_only:
         record = json.loads(Path(args.plot_only).read_text())
         print(f"wrote {plot_speedup(record, args.figure)}")
