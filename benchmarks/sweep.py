@@ -2,22 +2,25 @@
 
     python -m benchmarks.sweep CASE [--backend reference|gpu] [--resolutions 10,15,20]
         [--base R] [--precisions float32,float64] [--only resolution,kernel,...]
-        [--dry-run] [--plot-only] [--out benchmarks/results] [--figures docs/figures]
+        [--merge] [--dry-run] [--plot-only] [--out benchmarks/results] [--figures docs/figures]
 
 For a validation case (`benchmarks.validation_cases`): the resolutions at the case's fixed
 scheme (on the GPU in each precision asked for), then at the base resolution (default: the
 middle one) one option changed at a time: kernel (cubic spline, h/dx 1.3), h/dx (1.2 and
-2.0 with Wendland), artificial viscosity alpha (0, 0.05, 0.1), delta-SPH off (the one
-variant implemented is Molteni & Colagrossi 2009), density by summation, the
-predictor-corrector integrator, CFL 0.1 and 0.4. Each run gives (wall time, the case's main
-error); a run that stops on a fault is kept with its message and no error. Writes
-benchmarks/results/sweep-<case>-<backend>.{md,json} and docs/figures/pareto-<case>.png
+2.0 with Wendland), artificial viscosity alpha (0, 0.05, 0.1), delta-SPH off or in its
+hydrostatic-free form (delta_method 'fourtakas', Fourtakas et al. 2019), density by
+summation, the predictor-corrector and the one-pass 'verlet-dualsphysics' integrators (the
+latter only where the scene can run it: no bodies), CFL 0.1 and 0.4. Each run gives (wall
+time, the case's main error); a run that stops on a fault is kept with its message and no
+error. Writes benchmarks/results/sweep-<case>-<backend>.{md,json} and docs/figures/pareto-<case>.png
 (error against wall time on log axes, the Pareto front joined), and states the recommended
 setting: the variant at the base resolution with the lowest error among those costing at
 most 1.5 times the default's wall time (the default unless another beats it there).
 The sweep's simulated time is the case's `sweep_t_end` (the front data only, for the dam
 breaks; 2 s for the hydrostatic tank), so its errors are those measures at that time.
---dry-run prints every run with its particles, steps and estimated seconds.
+--dry-run prints every run with its particles, steps and estimated seconds. --merge keeps the
+saved runs of the options not run now (with --only: add a variant without rerunning all;
+--only leaves the resolution runs out unless it names `resolution`).
 """
 
 from __future__ import annotations
@@ -45,9 +48,11 @@ OPTIONS = {
     "h_over_dx": [("h/dx 1.2", {"h_over_dx": 1.2}), ("h/dx 2.0", {"h_over_dx": 2.0})],
     "alpha": [("alpha 0", {"alpha": 0.0}), ("alpha 0.05", {"alpha": 0.05}),
               ("alpha 0.1", {"alpha": 0.1})],
-    "delta": [("delta-SPH off", {"delta": 0.0})],
+    "delta": [("delta-SPH off", {"delta": 0.0}),
+              ("delta less its hydrostatic part", {"delta_method": "fourtakas"})],
     "density_method": [("summation density", {"density_method": "summation"})],
-    "integrator": [("predictor-corrector", {"integrator": "predictor-corrector"})],
+    "integrator": [("predictor-corrector", {"integrator": "predictor-corrector"}),
+                   ("verlet-dualsphysics", {"integrator": "verlet-dualsphysics"})],
     "cfl": [("CFL 0.1", {"cfl": 0.1}), ("CFL 0.4", {"cfl": 0.4})],
 }
 WALL_ALLOWANCE = 1.5  # a recommended variant may cost this much more than the default
@@ -56,7 +61,7 @@ WALL_ALLOWANCE = 1.5  # a recommended variant may cost this much more than the d
 def plan(vcase, backend: str, resolutions, base: int, precisions, only) -> list[dict]:
     """The runs: {'group', 'label', 'resolution', 'precision', 'overrides'}."""
     runs = []
-    for precision in precisions:
+    for precision in precisions if not only or "resolution" in only else ():
         for res in resolutions:
             runs.append({"group": f"resolution ({precision})",
                          "label": f"{vcase.length_label}/dx={res}",
@@ -65,9 +70,24 @@ def plan(vcase, backend: str, resolutions, base: int, precisions, only) -> list[
         if option in vcase.sweep_skip or (only and option not in only):
             continue
         for label, overrides in variants:
+            try:  # a variant the scene cannot run (one-pass Verlet with a body) is left out
+                vcase.scene(base, overrides).resolve()
+            except ValueError as refused:
+                print(f"{option}: {label} left out for {vcase.name}: {refused}")
+                continue
             runs.append({"group": option, "label": label, "resolution": base,
                          "precision": precisions[0], "overrides": overrides})
     return runs
+
+
+def merged(saved: list[dict], new: list[dict]) -> list[dict]:
+    """The saved points with those of the same (group, label, resolution, precision) as a
+    new one replaced, the new ones added after."""
+    def key(p):
+        return p["group"], p["label"], p["resolution"], p["precision"]
+
+    fresh = {key(p) for p in new}
+    return [p for p in saved if key(p) not in fresh] + new
 
 
 def recommend(vcase, points, base: int, precision: str) -> dict:
@@ -161,8 +181,10 @@ def main(argv=None) -> int:
                         "(default: the middle resolution)")
     parser.add_argument("--precisions", help="comma-separated, e.g. float32,float64 "
                         "(default: float64 on the reference, float32,float64 on the GPU)")
-    parser.add_argument("--only", help="comma-separated options to vary: "
+    parser.add_argument("--only", help="comma-separated options to vary: resolution,"
                         + ",".join(OPTIONS))
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the saved runs of the options not run now")
     parser.add_argument("--dry-run", action="store_true")
     parser.add_argument("--plot-only", action="store_true", help="redraw from the saved JSON")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
@@ -196,8 +218,9 @@ def main(argv=None) -> int:
         parser.error(f"--precisions={bad[0]!r} is not valid: expected float64 on the "
                      "reference, float32 or float64 on the gpu")
     only = [o.strip() for o in args.only.split(",")] if args.only else None
-    if only and any(o not in OPTIONS for o in only):
-        parser.error(f"--only={args.only!r} is not valid: expected some of {', '.join(OPTIONS)}")
+    if only and any(o not in ("resolution", *OPTIONS) for o in only):
+        parser.error(f"--only={args.only!r} is not valid: expected some of resolution, "
+                     f"{', '.join(OPTIONS)}")
     runs = plan(vcase, args.backend, resolutions, base, precisions, only)
     if args.dry_run:
         total = 0.0
@@ -224,6 +247,10 @@ def main(argv=None) -> int:
         print(f"{r['group']:22s} {r['label']:24s} {vcase.length_label}/dx={r['resolution']:<4d}"
               f" {r['precision']}: wall {record.wall_time:.2f} s, error {_fmt(error)}"
               f"{' STOPPED ' + record.fault if record.fault else ''}", flush=True)
+    if args.merge and stem.with_suffix(".json").exists():
+        saved = json.loads(stem.with_suffix(".json").read_text())
+        points = merged(saved["points"], points)
+        command = f"{saved['command']}; then {command}"
     rec = recommend(vcase, points, base, precisions[0])
     write_outputs(vcase, points, rec, stem, figure, command, args.backend, device, t_end)
     print(f"recommended: {rec['setting']} ({rec['why']})")

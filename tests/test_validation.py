@@ -176,8 +176,14 @@ def test_sweep_recommends_the_lowest_error_within_the_wall_time_allowance():
 def test_sweep_command_writes_table_and_pareto_figure(tmp_path):
     from benchmarks import sweep
 
-    sweep.main(["dam-break", "--resolutions", "6,8", "--only", "cfl", "--out", str(tmp_path),
-                "--figures", str(tmp_path)])
+    sweep.main(["dam-break", "--resolutions", "6,8", "--only", "resolution,cfl", "--out",
+                str(tmp_path), "--figures", str(tmp_path)])
     table = (tmp_path / "sweep-dam-break-reference.md").read_text()
     assert "Recommended setting for dam-break" in table and "CFL 0.4" in table
     assert (tmp_path / "pareto-dam-break.png").stat().st_size > 10_000
+    # --merge adds a variant to the saved runs without running them again
+    sweep.main(["dam-break", "--resolutions", "6,8", "--only", "delta", "--merge", "--out",
+                str(tmp_path), "--figures", str(tmp_path)])
+    table = (tmp_path / "sweep-dam-break-reference.md").read_text()
+    assert "CFL 0.4" in table and "delta less its hydrostatic part" in table
+    assert table.count("| resolution (float64) | a/dx=6") == 1
