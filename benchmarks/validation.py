@@ -2,7 +2,7 @@
 
     python -m benchmarks.validation CASE [--backend reference|gpu] [--precision P]
         [--resolutions 10,15,20] [--out benchmarks/results] [--figures docs/figures]
-        [--t-end T] [--dry-run] [--plot-only]
+        [--t-end T] [--scheme recommended|default] [--dry-run] [--plot-only]
 
 CASE is one of `benchmarks.validation_cases.CASES` (dam-break, dam-break-square, buchner,
 hydrostatic, taylor-green, water-entry), 'all', or 'summary' (rewrites
@@ -10,7 +10,11 @@ validation-summary-<backend>-<precision>.md from the saved runs; 'all' writes it
 benchmarks/results/validation-<case>-<backend>-<precision>.{md,csv,json} (the table, one row
 per resolution, and the observed order of convergence of each error) and
 docs/figures/validation-<case>.png (simulation against the data at every resolution).
-The scheme's parameters are those of the case, the same at every resolution. --dry-run
+The scheme is fixed per case before comparing and is the same at every resolution: by
+default (`--scheme recommended`) the case's defaults with the setting its run-time-against-
+error sweep recommends (`benchmarks/results/sweep-<case>-reference.json`, "recommended";
+`python -m benchmarks.sweep CASE`), or the case's defaults alone with `--scheme default`
+(files and figure then end in `-default`). --dry-run
 prints the runs and their estimated cost; --plot-only redraws the figure and the table from
 the JSON of an earlier run. The default resolutions are small on the reference (CPU) and
 larger on the GPU (`ValidationCase.resolutions`).
@@ -34,6 +38,17 @@ from benchmarks.runner import RunRecord, default_precision, run_validation
 from twinsph.output import git_commit
 
 ROOT = Path(__file__).resolve().parent.parent
+SWEEPS = ROOT / "benchmarks" / "results"
+
+
+def recommended_overrides(name: str, sweeps: Path = SWEEPS) -> tuple[dict, str]:
+    """(scheme overrides, their label) that the case's committed reference sweep
+    recommends; ({}, 'case default') where it has none."""
+    path = sweeps / f"sweep-{name}-reference.json"
+    if not path.is_file():
+        return {}, "case default (no sweep saved)"
+    rec = json.loads(path.read_text())["recommended"]
+    return dict(rec.get("overrides") or {}), rec["setting"]
 ORDER_KEYS = ("Z", "Z-1", "eta", "error", "error at t_end", "relative error",
               "mean relative error")
 
@@ -74,7 +89,7 @@ def _fmt(value) -> str:
 
 
 def write_tables(vcase, records, stem: Path, command: str, date: str | None = None,
-                 commit: str | None = None) -> None:
+                 commit: str | None = None, setting: str | None = None) -> None:
     """The markdown table (one per series and data set), a CSV and the JSON of all runs
     (`date` and `commit` of the runs: today's and the checkout's unless given)."""
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -88,6 +103,8 @@ def write_tables(vcase, records, stem: Path, command: str, date: str | None = No
         f"{first.device or first.backend}.  ",
         f"Scheme: the `{vcase.case}` case's defaults"
         + (f" with {vcase.scheme}" if vcase.scheme else "")
+        + (f", and the sweep's recommended setting: {setting} {first.overrides}"
+           if first.overrides else "")
         + f", case parameters {vcase.case_params}; the same at every resolution.  ",
         f"Simulated time: {first.t_end:.4g} s. Resolution = {vcase.length_label}/dx "
         f"({vcase.length_label} = {vcase.length} m). Wall time: the time loop "
@@ -143,7 +160,7 @@ def write_tables(vcase, records, stem: Path, command: str, date: str | None = No
                              r.fault or "", *(r.metrics.get(k, math.nan) for k in keys)])
     stem.with_suffix(".json").write_text(json.dumps(
         {"case": vcase.name, "command": command, "date": date, "commit": commit,
-         "runs": [r.to_json() for r in records]}, indent=1))
+         "setting": setting, "runs": [r.to_json() for r in records]}, indent=1))
 
 
 def figure_title(vcase, records) -> str:
@@ -159,36 +176,40 @@ def run_case(name, args, command) -> list[RunRecord]:
     precision = args.precision or default_precision(args.backend)
     resolutions = parse_resolutions(args.resolutions, vcase.resolutions[args.backend])
     t_end = args.t_end or vcase.t_end
-    stem = Path(args.out) / f"validation-{vcase.name}-{args.backend}-{precision}"
-    figure = Path(args.figures) / f"validation-{vcase.name}.png"
+    suffix = "-default" if args.scheme == "default" else ""
+    stem = Path(args.out) / f"validation-{vcase.name}-{args.backend}-{precision}{suffix}"
+    figure = Path(args.figures) / f"validation-{vcase.name}{suffix}.png"
+    overrides, setting = ({}, "case default") if args.scheme == "default" else \
+        recommended_overrides(vcase.name)
     if args.plot_only:
         saved = json.loads(stem.with_suffix(".json").read_text())
         records = [RunRecord.from_json(r) for r in saved["runs"]]
-        write_tables(vcase, records, stem, saved["command"], saved["date"], saved["commit"])
+        write_tables(vcase, records, stem, saved["command"], saved["date"], saved["commit"],
+                     saved.get("setting"))
         plot_validation(vcase, records, figure, figure_title(vcase, records))
         print(f"{vcase.name}: redrew {figure} and {stem}.md from {stem}.json")
         return records
     if args.dry_run:
         total = 0.0
         for res in resolutions:
-            est = estimate_run(vcase.scene(res), t_end, args.backend, precision,
+            est = estimate_run(vcase.scene(res, overrides), t_end, args.backend, precision,
                                samples=vcase.sample_count)
             total += est.seconds
             print(f"{vcase.name} {vcase.length_label}/dx={res}: {est.particles} particles, "
                   f"~{est.steps} steps, ~{est.seconds:.0f} s on {args.backend} {precision}")
-        print(f"{vcase.name}: ~{total:.0f} s in all")
+        print(f"{vcase.name} ({setting}): ~{total:.0f} s in all")
         return []
     records = []
     for res in resolutions:
-        rec = run_validation(vcase, res, args.backend, precision, t_end=t_end,
-                             progress=args.progress)
+        rec = run_validation(vcase, res, args.backend, precision, overrides=overrides,
+                             t_end=t_end, progress=args.progress)
         records.append(rec)
         main = rec.metrics.get(vcase.primary, math.nan)
         status = "ok" if rec.fault is None else f"STOPPED: {rec.fault}"
         print(f"{vcase.name} {vcase.length_label}/dx={res}: {rec.particles} particles, "
               f"{rec.steps} steps, {rec.wall_time:.1f} s (estimated {rec.estimate_s:.0f} s); "
               f"{vcase.primary} = {_fmt(main)}; {status}", flush=True)
-    write_tables(vcase, records, stem, command)
+    write_tables(vcase, records, stem, command, setting=setting)
     plot_validation(vcase, records, figure, figure_title(vcase, records))
     print(f"wrote {stem}.md/.csv/.json and {figure}")
     return records
@@ -200,15 +221,18 @@ def write_summary(out: Path, backend: str, precision: str) -> Path | None:
     lines = [f"# Validation summary ({backend}, {precision})", "",
              "Each row: a case's error as `python -m benchmarks.validation CASE` measured it "
              "(see validation-CASE-*.md for every measure, its data and command).", "",
-             "| case | measure | resolutions | error at each resolution | observed order (fit) "
-             "| target | at the finest |", "|---|---|---|---|---|---|---|"]
+             "| case | scheme | measure | resolutions | error at each resolution "
+             "| observed order (fit) | target | at the finest |",
+             "|---|---|---|---|---|---|---|---|"]
     found = False
     for name, vcase in validation_cases.CASES.items():
         path = out / f"validation-{name}-{backend}-{precision}.json"
         if not path.is_file():
             continue
         found = True
-        records = [RunRecord.from_json(r) for r in json.loads(path.read_text())["runs"]]
+        saved = json.loads(path.read_text())
+        records = [RunRecord.from_json(r) for r in saved["runs"]]
+        setting = saved.get("setting") or "case default"
         done = [r for r in records if r.metrics]
         limits = dict(vcase.targets)
         for metric in dict.fromkeys([vcase.primary, *limits]):
@@ -218,7 +242,7 @@ def write_summary(out: Path, backend: str, precision: str) -> Path | None:
             limit = limits.get(metric)
             verdict = "" if limit is None or not values else \
                 ("met" if values[-1] <= limit else "not met")
-            lines.append(f"| {name} | {metric} | "
+            lines.append(f"| {name} | {setting} | {metric} | "
                          + ", ".join(str(r.resolution) for r in done) + " | "
                          + ", ".join(_fmt(v) for v in values) + f" | {_fmt(order)} | "
                          + ("" if limit is None else f"<= {limit:g}") + f" | {verdict} |")
@@ -241,6 +265,9 @@ def main(argv=None) -> int:
     parser.add_argument("--t-end", type=float, help="simulated time [s] (default: the case's)")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
     parser.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
+    parser.add_argument("--scheme", choices=("recommended", "default"), default="recommended",
+                        help="the case's defaults with its sweep's recommended setting "
+                        "(default), or the defaults alone")
     parser.add_argument("--dry-run", action="store_true", help="print the runs and their cost")
     parser.add_argument("--plot-only", action="store_true", help="redraw from the saved JSON")
     parser.add_argument("--progress", action="store_true")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -103,7 +104,27 @@ def test_validation_command_writes_table_csv_json_and_figure(tmp_path):
                      str(figures)])  # redraws from the JSON
     validation.main(["summary", "--out", str(out)])
     summary = (out / "validation-summary-reference-float64.md").read_text()
-    assert "| taylor-green | decay rate: relative error | 12, 14, 16 |" in summary
+    _, setting = validation.recommended_overrides("taylor-green")
+    assert f"| taylor-green | {setting} | decay rate: relative error | 12, 14, 16 |" in summary
+
+
+def test_validation_runs_the_sweeps_recommended_setting_unless_told_the_default(tmp_path):
+    """The scheme is fixed per case before comparing: the committed sweep's recommended
+    setting (stated in the table), or with --scheme default the case's defaults alone, into
+    files of their own."""
+    sweeps = tmp_path / "sweeps"
+    sweeps.mkdir()
+    (sweeps / "sweep-taylor-green-reference.json").write_text(json.dumps(
+        {"recommended": {"setting": "CFL 0.4", "overrides": {"cfl": 0.4}}}))
+    assert validation.recommended_overrides("taylor-green", sweeps) == ({"cfl": 0.4}, "CFL 0.4")
+    assert validation.recommended_overrides("hydrostatic", sweeps)[0] == {}
+    out, figures = tmp_path / "results", tmp_path / "figures"
+    validation.main(["taylor-green", "--resolutions", "12,14", "--t-end", "0.05", "--scheme",
+                     "default", "--out", str(out), "--figures", str(figures)])
+    table = (out / "validation-taylor-green-reference-float64-default.md").read_text()
+    assert "recommended setting" not in table
+    assert (figures / "validation-taylor-green-default.png").is_file()
+    assert not (out / "validation-taylor-green-reference-float64.md").exists()
 
 
 def test_validation_dry_run_estimates_without_running(capsys):
