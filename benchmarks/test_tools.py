@@ -92,3 +92,23 @@ def test_floor_traffic_follows_the_device_row_sizes():
         assert f64[stage]["read_bytes"] > f32[stage]["read_bytes"]
         assert f64[stage]["flop"] == f32[stage]["flop"]
     assert f32["compute_force"]["flop"] > 0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dualsphysics_scenes_match_its_kernel_speed_of_sound_and_time_step(dim):
+    """The comparison scenes of benchmarks.dualsphysics: DualSPHysics's kernel, h/dp and c0,
+    a fluid count near its own, and dt = CFL h / c0 within 3% of the dt its figures imply
+    (its step time over its wall time per simulated second)."""
+    from .dualsphysics import DUALSPHYSICS, scene_for
+
+    ref = DUALSPHYSICS[dim]
+    scene = scene_for(dim, "verlet-dualsphysics")
+    params = scene.resolve()
+    particles, _ = build_particles(scene, params)
+    assert (params.kernel, params.h_over_dx, params.c0) == (
+        ref["kernel"], ref["h_over_dx"], ref["c0"])
+    assert params.integrator == "verlet-dualsphysics"
+    fluid = int((particles.kind == FLUID).sum())
+    assert 0.9 <= fluid / ref["fluid"] <= 1.1
+    their_dt = ref["ms_per_step"] * 1e-3 / ref["wall_s_per_simulated_s"]
+    assert params.cfl * params.h / params.c0 == pytest.approx(their_dt, rel=0.03)
