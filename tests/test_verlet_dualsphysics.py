@@ -48,7 +48,7 @@ def test_plan_runs_one_neighbour_pass_and_records_its_stage_time():
     scene = cases.get("dam-break", 2, dx=0.0292, integrator="verlet-dualsphysics")
     result = twinsph.simulate(scene, backend="reference", t_end=0.01, progress=False)
     assert result.plan.stages == ("build_table", "compute_rates", "advect")
-    assert "one neighbour pass:" in result.plan.terms["compute_rates"]
+    assert "one neighbour pass: density by continuity" in result.plan.terms["compute_rates"]
     assert result.stage_times["compute_rates"] > 0
     assert result.stage_times["compute_density_pressure"] == 0.0
     assert result.stage_times["compute_force"] == 0.0

@@ -97,8 +97,9 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         terms["move_body"] = ["force and torque sums", "rigid update"]
     if params.integrator == "verlet-dualsphysics":
         rate_terms = [t for t in density_terms if t != "Tait pressure"]
-        terms["compute_rates"] = (["Tait pressure", "one neighbour pass:"] + rate_terms
-                                  + force_terms)
+        # the pressure first, then both sums in one walk over the neighbours
+        terms["compute_rates"] = (["Tait pressure", "one neighbour pass: " + rate_terms[0]]
+                                  + rate_terms[1:] + force_terms)
         del terms["compute_density_pressure"], terms["compute_force"]
         terms["advect"] = ["verlet-dualsphysics (Euler step every 40)",
                            "Monaghan & Kos (1999) adaptive time step"]
