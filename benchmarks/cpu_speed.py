@@ -2,7 +2,7 @@
 serial reference, on a dam break (2D by default; velocity Verlet, float64).
 
     python -m benchmarks.cpu_speed [--dim 2] [--size 1e5] [--threads 1 2] [--steps 40]
-                                   [--out FILE]
+                                   [--integrator verlet] [--out FILE]
 
 The serial reference runs first (one thread), then the parallel backend at each thread
 count (Numba's pool holds NUMBA_NUM_THREADS threads, by default one per core: ask for at
@@ -59,6 +59,8 @@ def main(argv=None) -> int:
                         help="thread counts for the parallel backend (default: 1 and all)")
     parser.add_argument("--steps", type=int, default=40, help="steps per timed block")
     parser.add_argument("--repeats", type=int, default=5, help="timed blocks per backend")
+    parser.add_argument("--integrator", default="verlet",
+                        help="e.g. verlet-dualsphysics (one neighbour pass a step)")
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
     pool = numba.config.NUMBA_NUM_THREADS
@@ -68,7 +70,7 @@ def main(argv=None) -> int:
             raise SystemExit(f"--threads {count} is not valid: Numba's pool holds {pool} "
                              "threads (set NUMBA_NUM_THREADS)")
     dx = dam_break_dx(args.size, args.dim)
-    scene = cases.get("dam-break", dim=args.dim, dx=dx)
+    scene = cases.get("dam-break", dim=args.dim, dx=dx, integrator=args.integrator)
     serial, x_serial = time_backend(scene, "reference", args.steps, args.repeats)
     serial["threads"] = 1
     rows = [serial]
@@ -95,7 +97,8 @@ def main(argv=None) -> int:
         "threading_layer": numba.threading_layer(),
         "rows": rows,
     })
-    out = write_record(record, args.out, f"cpu_speed-{args.dim}d")
+    stem = f"cpu_speed-{args.dim}d" + ("" if args.integrator == "verlet" else f"-{args.integrator}")
+    out = write_record(record, args.out, stem)
     print(f"wrote {out}")
     return 0
 
