@@ -17,7 +17,7 @@ from ..scene import Parameters
 from . import advect as advect_module
 from .advect import PHASES, fluid_time_step, time_step
 from .body import body_time_step, move_body
-from .density import compute_density_pressure
+from .density import compute_density_pressure, tait_pressures
 from .force import compute_force
 from .periodic import wrap_into_box
 from .physics import make_physics
@@ -94,13 +94,16 @@ class ReferenceBackend:
         self.force_stage(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
                          pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
                          self.next_in_cell, self.cell_of, self.phys, self.acc,
-                         self.contact_acc, self.visc_max, self.blocks)
+                         self.contact_acc, self.visc_max, self.drho, self.n_fluid_neighbours,
+                         self.blocks)
 
     def compute_rates(self) -> None:
         """The density rate and the force at the same positions, from the pressure of the
-        density as it stands (integrator 'verlet-dualsphysics'). Here the two sums of the
-        stages above, one after the other; the GPU takes them in one neighbour pass."""
-        self.compute_density_pressure(0.0)
+        density as it stands (integrator 'verlet-dualsphysics'): the Tait pressure, then the
+        force stage, which with phys.one_pass also sums the continuity rate and counts the
+        fluid neighbours in its walk (as the GPU's force kernel compiled with ONE_PASS)."""
+        pt = self.particles
+        tait_pressures(pt.rho, pt.kind, self.cell_of, self.phys, pt.p)
         self.compute_force()
 
     def advect(self, phase: str, dt: float, t: float = 0.0) -> None:

@@ -18,6 +18,38 @@ def tait_pressure(rho, phys):
     return phys.B * ((rho / phys.rho0) ** phys.gamma - 1.0) + phys.p_background
 
 
+@njit(cache=True, inline="always")
+def add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho_b, rab, phys):
+    """`rate` plus the continuity pair term of fluid particle a and fluid neighbour b
+    (vdotr = v_ab . r_ab, f = (dW/dr)/r so that grad_a W_ab = f r_ab):
+        m_b v_ab . grad_a W_ab
+        + delta h c0 V_b 2 (rho_a - rho_b) r_ab . grad W / r^2   (Molteni & Colagrossi 2009)
+    with the density difference less its hydrostatic part rho0 [(1 + rho0 g.r_ab / B)^(1/gamma)
+    - 1] for delta_method 'fourtakas' (Fourtakas et al. 2019). The terms are added one after
+    the other, as the GPU's continuity.cuh adds them. Used by `density_rates` and, for the
+    one-pass integrator, by reference/force.py."""
+    rate += m_b * vdotr * f
+    if phys.use_delta:
+        difference = rho_a - rho_b
+        if phys.hydrostatic_delta:
+            g_dot_r = 0.0
+            for k in range(rab.shape[0]):
+                g_dot_r += phys.gravity[k] * rab[k]
+            difference -= phys.rho0 * (
+                (1.0 + phys.rho0 * g_dot_r / phys.B) ** (1.0 / phys.gamma) - 1.0)
+        rate += phys.delta * phys.h * phys.c0 * (m_b / rho_b) * 2.0 * difference * f
+    return rate
+
+
+@njit(cache=True)
+def tait_pressures(rho, kind, cell_of, phys, p):
+    """p = tait_pressure(rho) of every fluid particle in the table (the one-pass
+    integrator's first step of compute_rates)."""
+    for a in range(rho.shape[0]):
+        if kind[a] == FLUID and cell_of[a] >= 0:
+            p[a] = tait_pressure(rho[a], phys)
+
+
 @njit(cache=True)
 def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho, rho_new,
                   n_fluid_neighbours, shift, first, last):
@@ -30,7 +62,6 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
     support2 = phys.support * phys.support
     periodic = grid.periodic
     box_length = grid.box_length
-    diffusion = phys.delta * phys.h * phys.c0
     gradient_c = np.zeros(dim)
     for a in range(first, last):
         if kind[a] != FLUID or cell_of[a] < 0:
@@ -64,28 +95,11 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                         else:
                             # grad_a W_ab = f r_ab
                             f = gradient_factor(phys.kernel_id, r, phys.alpha_d, phys.h)
-                            # continuity: drho_a/dt = sum_b m_b v_ab . grad_a W_ab
                             vdotr = 0.0
                             for k in range(dim):
                                 vdotr += (v[a, k] - v[b, k]) * rab[k]
-                            rate += m[b] * vdotr * f
-                            if phys.use_delta:
-                                # delta-SPH (Molteni & Colagrossi 2009):
-                                # + delta h c0 sum_b V_b 2 (rho_a - rho_b) r_ab . grad W / r^2
-                                difference = rho[a] - rho[b]
-                                if phys.hydrostatic_delta:
-                                    # less the hydrostatic difference (Fourtakas et al.
-                                    # 2019): rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - 1]
-                                    g_dot_r = 0.0
-                                    for k in range(dim):
-                                        g_dot_r += phys.gravity[k] * rab[k]
-                                    difference -= phys.rho0 * (
-                                        (1.0 + phys.rho0 * g_dot_r / phys.B)
-                                        ** (1.0 / phys.gamma) - 1.0)
-                                rate += (
-                                    diffusion * (m[b] / rho[b])
-                                    * 2.0 * difference * f
-                                )
+                            rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
+                                                       rab, phys)
                 b = next_in_cell[b]
         n_fluid_neighbours[a] = count
         if phys.use_shifting:

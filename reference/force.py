@@ -15,6 +15,7 @@ from numba import njit, prange
 
 from ..particles import BODY, FLUID, WALL
 from .boundary import boundary_strength
+from .density import add_continuity_pair
 from .kernels import gradient_factor
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
@@ -23,7 +24,8 @@ from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 @njit(cache=True)
 def force_sums(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, first, last,
+    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, drho,
+    n_fluid_neighbours, first, last,
 ):
     """The sums over neighbours of particles first..last-1 (see `compute_force`); each
     writes only its own entries of the outputs."""
@@ -46,6 +48,8 @@ def force_sums(
         if not is_fluid and not phys.use_bodies:
             continue
         pa_rho2 = p[a] / (rho[a] * rho[a])
+        rate = 0.0  # phys.one_pass: the continuity rate, summed in the same walk
+        count = 0
         n_near = neighbour_cells(cell_of[a], grid, cells)
         for c in range(n_near):
             b = head[cells[c]]
@@ -64,6 +68,10 @@ def force_sums(
                     vdotr = 0.0
                     for k in range(dim):
                         vdotr += (v[a, k] - v[b, k]) * rab[k]
+                    if phys.one_pass:
+                        count += 1
+                        rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b], rab,
+                                                   phys)
                     mu = h * vdotr / (r2 + phys.eta2)
                     if abs(mu) > visc_max[a]:
                         visc_max[a] = abs(mu)
@@ -121,12 +129,16 @@ def force_sums(
         if is_fluid and phys.use_gravity:
             for k in range(dim):
                 acc[a, k] += phys.gravity[k]
+        if is_fluid and phys.one_pass:
+            drho[a] = rate
+            n_fluid_neighbours[a] = count
 
 
 @njit(cache=True)
 def compute_force(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, blocks,
+    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, drho,
+    n_fluid_neighbours, blocks,
 ):
     """Accelerations from the state.
 
@@ -136,7 +148,10 @@ def compute_force(
     here: one block).
     Outputs: acc (N, d) [m/s^2] (fluid: total; body: reaction of the fluid); contact_acc
     (N, d) (body: walls and other bodies); visc_max (N,) max_b |h v_ab.r_ab/(r^2+eta^2)|
-    [m/s] for the time step.
+    [m/s] for the time step; with phys.one_pass (integrator 'verlet-dualsphysics') also
+    drho (N,), the continuity rate of every fluid particle, and n_fluid_neighbours (N,),
+    summed in the same walk over the neighbours (as the GPU's force kernel with ONE_PASS),
+    which compute_density_pressure does otherwise.
 
     Compiled as here, prange is range and the stage is serial; reference/parallel.py
     compiles this same function with parallel=True (see `compute_density_pressure`).
@@ -144,4 +159,4 @@ def compute_force(
     for block in prange(blocks.shape[0] - 1):
         force_sums(x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
                    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
-                   blocks[block], blocks[block + 1])
+                   drho, n_fluid_neighbours, blocks[block], blocks[block + 1])

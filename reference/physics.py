@@ -41,6 +41,7 @@ class Physics(NamedTuple):
     use_bodies: bool
     use_gravity: bool
     hydrostatic_delta: bool  # delta_method 'fourtakas': the diffusion less its hydrostatic part
+    one_pass: bool  # integrator 'verlet-dualsphysics': the force pass also sums the density rate
 
 
 def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physics:
@@ -76,4 +77,5 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         use_bodies=has_bodies,
         use_gravity=bool(np.any(gravity != 0.0)),
         hydrostatic_delta=params.delta_method == "fourtakas",
+        one_pass=params.integrator == "verlet-dualsphysics",
     )

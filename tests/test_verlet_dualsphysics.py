@@ -113,3 +113,30 @@ def test_dam_break_front_follows_the_default_integrator():
         sim.run(0.25, progress=False)
         fronts[integrator] = sim.backend.front_position()
     assert abs(fronts["verlet"] - fronts["verlet-dualsphysics"]) <= 2 * 0.0146, fronts
+
+
+@pytest.mark.parametrize("case,dim,dx", [("dam-break", 2, 0.0146), ("dam-break", 3, 0.0292),
+                                         ("hydrostatic", 2, 0.05)])
+def test_one_pass_rates_equal_the_two_stages_to_the_bit(case, dim, dx):
+    """compute_rates (the force walk also summing the continuity rate and counting the fluid
+    neighbours) gives what compute_density_pressure then compute_force give, bit for bit:
+    the same pairs in the same order, the pair term written once (add_continuity_pair)."""
+    params = {"integrator": "verlet-dualsphysics"}
+    if case == "hydrostatic":
+        params["delta_method"] = "fourtakas"
+    sim = twinsph.Simulation(cases.get(case, dim, dx=dx, **params), backend="reference")
+    sim.run(1e9, max_steps=30, progress=False)
+    be = sim.backend
+    be.build_table()
+    be.compute_rates()
+    one_pass = {**be.derivatives(), "p": be.particles.p.copy(),
+                "count": be.fluid_neighbour_counts()}
+    be.drho[...] = np.nan
+    be.n_fluid_neighbours[...] = -1
+    be.compute_density_pressure(0.0)
+    be.compute_force()
+    two_stages = {**be.derivatives(), "p": be.particles.p.copy(),
+                  "count": be.fluid_neighbour_counts()}
+    fluid = be.particles.kind == 0
+    for name in ("drho", "acc", "visc_max", "p", "count"):
+        assert np.array_equal(one_pass[name][fluid], two_stages[name][fluid]), name
