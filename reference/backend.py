@@ -181,11 +181,12 @@ class ReferenceBackend:
         return {"drho": self.drho.copy(), "acc": self.acc.copy(),
                 "contact_acc": self.contact_acc.copy(), "visc_max": self.visc_max.copy()}
 
+    #: what a checkpoint carries: the last evaluation's rates and neighbour counts, the shift
+    RESTART_FIELDS = ("drho", "acc", "contact_acc", "visc_max", "shift", "n_fluid_neighbours")
+
     def _restart_fields(self) -> tuple[str, ...]:
-        """The arrays a checkpoint carries: the last evaluation's rates and neighbour
-        counts, the shift, and v^{n-1}, rho^{n-1} for 'verlet-dualsphysics'."""
-        fields = ("drho", "acc", "contact_acc", "visc_max", "shift", "n_fluid_neighbours")
-        return fields + (("v_start", "rho_start") if self.plan.one_pass else ())
+        """RESTART_FIELDS, and v^{n-1}, rho^{n-1} for 'verlet-dualsphysics'."""
+        return self.RESTART_FIELDS + (("v_start", "rho_start") if self.plan.one_pass else ())
 
     def restart_state(self) -> dict[str, np.ndarray]:
         """What a checkpoint needs beyond the particles and bodies to continue the run

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .particles import BODY, WALL, Particles
-from .scene import Parameters
+from .scene import VERLET_EULER_EVERY, Parameters
 
 STAGES = ("build_table", "compute_density_pressure", "compute_force", "advect", "move_body")
 #: integrator 'verlet-dualsphysics': the density rate and the force in one neighbour pass
@@ -101,7 +101,7 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         terms["compute_rates"] = (["Tait pressure", "one neighbour pass: " + rate_terms[0]]
                                   + rate_terms[1:] + force_terms)
         del terms["compute_density_pressure"], terms["compute_force"]
-        terms["advect"] = ["verlet-dualsphysics (Euler step every 40)",
+        terms["advect"] = [f"verlet-dualsphysics (Euler step every {VERLET_EULER_EVERY})",
                            "Monaghan & Kos (1999) adaptive time step"]
     return StagePlan(params.dim, params.integrator, params.density_method, has_walls,
                      has_bodies, terms)
