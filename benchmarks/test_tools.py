@@ -112,3 +112,19 @@ def test_dualsphysics_scenes_match_its_kernel_speed_of_sound_and_time_step(dim):
     assert 0.9 <= fluid / ref["fluid"] <= 1.1
     their_dt = ref["ms_per_step"] * 1e-3 / ref["wall_s_per_simulated_s"]
     assert params.cfl * params.h / params.c0 == pytest.approx(their_dt, rel=0.03)
+
+
+def test_big_scene_takes_its_steps_and_records_them(tmp_path):
+    """benchmarks.big_scene on the reference at a small size: the scene it builds has about
+    the asked-for fluid count, it takes exactly the asked-for steps, and the record says so."""
+    import json
+
+    from .big_scene import main
+
+    out = tmp_path / "big.json"
+    assert main(["--backend", "reference", "--dim", "2", "--size", "800", "--steps", "2",
+                 "--out", str(out)]) == 0
+    row = json.loads(out.read_text())["rows"][0]
+    assert 0.8 <= row["n_fluid"] / 800 <= 1.25
+    assert row["steps_taken"] == len(row["step_s"]) == 2
+    assert row["t"] > 0 and row["seconds_per_step"] > 0

@@ -9,7 +9,7 @@ hydrostatic, taylor-green, water-entry), 'all', or 'summary' (rewrites
 validation-summary-<backend>-<precision>.md from the saved runs; 'all' writes it too). Writes
 benchmarks/results/validation-<case>-<backend>-<precision>.{md,csv,json} (the table, one row
 per resolution, and the observed order of convergence of each error) and
-docs/figures/validation-<case>.png (simulation against the data at every resolution).
+docs/figures/validation-<case>[-gpu].png (simulation against the data at every resolution).
 The scheme is fixed per case before comparing and is the same at every resolution: by
 default (`--scheme recommended`) the case's defaults with the setting its run-time-against-
 error sweep recommends (`benchmarks/results/sweep-<case>-reference.json`, "recommended";
@@ -178,7 +178,9 @@ def run_case(name, args, command) -> list[RunRecord]:
     t_end = args.t_end or vcase.t_end
     suffix = "-default" if args.scheme == "default" else ""
     stem = Path(args.out) / f"validation-{vcase.name}-{args.backend}-{precision}{suffix}"
-    figure = Path(args.figures) / f"validation-{vcase.name}{suffix}.png"
+    # the reference's figures are the docs' own; the GPU's sit beside them, named so
+    where = "" if args.backend == "reference" else f"-{args.backend}"
+    figure = Path(args.figures) / f"validation-{vcase.name}{where}{suffix}.png"
     overrides, setting = ({}, "case default") if args.scheme == "default" else \
         recommended_overrides(vcase.name)
     if args.plot_only:
