@@ -186,6 +186,9 @@ def run_case(name, args, command) -> list[RunRecord]:
     if args.plot_only:
         saved = json.loads(stem.with_suffix(".json").read_text())
         records = [RunRecord.from_json(r) for r in saved["runs"]]
+        for r in records:  # the measures are functions of the saved series: a new one
+            if r.series and r.fault is None:  # applies to earlier runs too
+                r.metrics = vcase.metrics(r.series)
         write_tables(vcase, records, stem, saved["command"], saved["date"], saved["commit"],
                      saved.get("setting"))
         plot_validation(vcase, records, figure, figure_title(vcase, records))

@@ -312,10 +312,14 @@ class Hydrostatic(ValidationCase):
 
     def metrics(self, series):
         """Largest probe error over rho0 g H at the last sample ('t_end'), the worst of it
-        over the second half of the run, split by floor and side walls; particles lost."""
+        over the second half of the run, and the error of each probe's mean over the last
+        second (the pressure oscillates about its mean where the water is not still: the
+        mean tells the bias from the oscillation), split by floor and side walls; particles
+        lost."""
         H, probes = self.length, self.probes()
         t = series[next(iter(probes))].t
         late = t >= 0.5 * t[-1]
+        last_second = t >= t[-1] - 1.0
         out = {}
         for group, names in (("all", list(probes)),
                              ("bottom", [n for n in probes if n.startswith("bottom")]),
@@ -327,6 +331,8 @@ class Hydrostatic(ValidationCase):
             out[f"{group} probes: error at t_end"] = per_time[-1]
             out[f"{group} probes: worst error over t >= t_end/2"] = float(
                 np.max(np.asarray(per_time)[late]))
+            out[f"{group} probes: error of the last second's mean"] = errors.hydrostatic_error(
+                table[:, last_second].mean(axis=1), exact, 1.0)
         out["particles lost"] = float(series["lost"].y[-1])
         return out
 
