@@ -47,6 +47,25 @@ def test_hydrostatic_error_is_the_worst_probe_over_rho0_g_h():
     assert math.isnan(errors.hydrostatic_error([np.nan, 5.0], [10.0, 5.0], 20.0))
 
 
+def test_hydrostatic_mean_over_the_last_second_separates_bias_from_oscillation():
+    """Probes that oscillate by +/-10% of rho0 g H about 2% below the exact pressure, in
+    whole periods over the last second: the end sample sees the oscillation, the mean of
+    the last second only the 2% bias."""
+    vcase = validation_cases.hydrostatic()
+    probes = vcase.probes()
+    t = np.linspace(0.0, 10.0, 2001)
+    wave = 0.1 * np.sin(2 * np.pi * 4.0 * t + 0.7)
+    series = {name: validation_cases.Series(t, (1.0 - y / vcase.length) - 0.02 + wave)
+              for name, (_, y) in probes.items()}
+    series["lost"] = validation_cases.Series(t, np.zeros_like(t))
+    out = vcase.metrics(series)
+    assert out["bottom probes: error at t_end"] == pytest.approx(abs(wave[-1] - 0.02), abs=1e-9)
+    # (the window holds both ends of its last period: a bias of ~1/200 of the amplitude)
+    assert out["bottom probes: error of the last second's mean"] == pytest.approx(0.02,
+                                                                                  abs=1e-3)
+    assert out["all probes: worst error over t >= t_end/2"] == pytest.approx(0.12, abs=1e-3)
+
+
 def test_observed_order_of_a_second_order_error():
     dx = np.array([0.1, 0.05, 0.025])
     out = errors.observed_orders(dx, 3.0 * dx**2)
