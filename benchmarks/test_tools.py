@@ -128,3 +128,20 @@ def test_big_scene_takes_its_steps_and_records_them(tmp_path):
     assert 0.8 <= row["n_fluid"] / 800 <= 1.25
     assert row["steps_taken"] == len(row["step_s"]) == 2
     assert row["t"] > 0 and row["seconds_per_step"] > 0
+
+
+def test_onepass_trace_follows_one_particle_step_by_step(tmp_path):
+    """benchmarks.onepass_float32 --trace on the reference: one row per step of the asked-for
+    range, the Euler phase on the first step, then the end row with no fault."""
+    import json
+
+    from .onepass_float32 import main
+
+    out = tmp_path / "trace.json"
+    assert main([str(out), "--trace", "--backend", "reference", "--from-step", "0",
+                 "--to-step", "3"]) == 0
+    rows = json.loads(out.read_text())
+    assert [r["step"] for r in rows[:-1]] == [1, 2, 3]
+    assert [r["phase"] for r in rows[:-1]] == ["euler", "verlet", "verlet"]
+    assert rows[-1] == {"precision": "float64", "end": 3, "fault": None}
+    assert all(r["fluid_neighbours"] > 0 and r["rho"] > 900 for r in rows[:-1])
