@@ -23,6 +23,7 @@ import time
 import numpy as np
 
 from twinsph import Simulation, SimulationFault, cases
+from twinsph.scene import VERLET_EULER_EVERY
 
 COLUMN = 0.146  # a [m]
 T_END = 0.32  # the sweep's dam-break run [s]
@@ -51,8 +52,6 @@ def run_one(precision: str, a_over_dx: int, changed: dict) -> dict:
 def trace(particle: int, first: int, last: int, backend: str, precisions) -> list[dict]:
     """Rows of (precision, step, t, phase, x, |v|, rho, drho, p, fluid neighbours) of one
     particle over steps first..last of the a/dx = 50 dam break, or to where it stopped."""
-    from twinsph.scene import VERLET_EULER_EVERY
-
     rows = []
     for precision in precisions:
         scene = cases.get("dam-break", 2, dx=COLUMN / 50, integrator="verlet-dualsphysics")
