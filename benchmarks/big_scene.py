@@ -8,7 +8,7 @@ top (8.2e7 fluid makes ~1.0e8 in all in 3D). Reports, into a JSON record: the se
 (scene to particles, host to device, kernels compiled), the device memory the scene holds
 (CuPy's pool after set-up, over the particle count) beside the estimate that
 `gpu/state.py` checks before it allocates, and the time of each of `--steps` single steps
-(between CUDA events; the first one also compiles nothing, the set-up did). The reference
+(between CUDA events; the kernels were compiled in the set-up). The reference
 backend runs the same code at small sizes, so the tool is tested on a CPU.
 """
 
@@ -22,12 +22,7 @@ from twinsph import Simulation
 
 from .record import run_record, write_record
 from .scenes import dam_break, parse_size
-
-
-def device_pool_bytes() -> int:
-    import cupy
-
-    return int(cupy.get_default_memory_pool().used_bytes())
+from .timing import device_bytes_in_use
 
 
 def timed_step(sim: Simulation) -> float:
@@ -49,7 +44,7 @@ def timed_step(sim: Simulation) -> float:
 def run(dim: int, size: float, steps: int, backend: str, precision: str | None) -> dict:
     scene = dam_break(size, dim)
     on_gpu = backend == "gpu"
-    before = device_pool_bytes() if on_gpu else 0
+    before = device_bytes_in_use() if on_gpu else 0
     start = time.perf_counter()
     sim = Simulation(scene, backend=backend, precision=precision)
     setup_s = time.perf_counter() - start
@@ -62,7 +57,7 @@ def run(dim: int, size: float, steps: int, backend: str, precision: str | None) 
     if on_gpu:
         import cupy
 
-        held = device_pool_bytes() - before
+        held = device_bytes_in_use() - before
         row["device_bytes"] = held
         row["device_bytes_per_particle"] = held / n
         row["estimated_bytes"] = sim.backend.memory_needed  # checked before allocating
