@@ -149,20 +149,31 @@ def scene_counts(target: float, dim: int) -> dict:
     }
 
 
-def field_bytes(dim: int, real) -> dict[str, int]:
-    """Bytes per row of each device array of the dam break (gpu/state.py)."""
+def dam_break_fields(dim: int, real) -> list:
+    """The device arrays of the dam break (gpu/state.py `particle_fields`)."""
     from twinsph.gpu.state import particle_fields
 
-    fields = particle_fields(dim, real, has_frames=True, has_bodies=False,
-                             integrator="verlet", shifting=False)
-    return {f.name: f.row_bytes() for f in fields}
+    return particle_fields(dim, real, has_frames=True, has_bodies=False,
+                           integrator="verlet", shifting=False)
+
+
+def field_bytes(dim: int, real) -> dict[str, int]:
+    """Bytes per row of each device array of the dam break (gpu/state.py)."""
+    return {f.name: f.row_bytes() for f in dam_break_fields(dim, real)}
+
+
+def gathered_names(dim: int) -> list[str]:
+    """The arrays build_table gathers (the others are rewritten after each sort)."""
+    from twinsph.gpu.state import GATHERED
+
+    return [f.name for f in dam_break_fields(dim, np.float32) if f.storage == GATHERED]
 
 
 def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
     """(bytes read, bytes written) of one launch of `kernel` (see the module docstring)."""
     n, nf, nt, nwt = c["n"], c["n_fluid"], c["n_touched"], c["n_wall_touched"]
     cells, occupied, touched = c["cells"], c["cells_occupied"], c["cells_touched"]
-    gathered = sum(rb.values())
+    gathered = sum(rb[name] for name in gathered_names(c["dim"]))
     if kernel == "calc_hash":  # x, kind, original_id -> cell_of, sort_key (int64)
         return n * (rb["x"] + rb["kind"] + rb["original_id"]), n * (rb["cell_of"] + 8)
     if kernel == "sort":  # the least any sort must do: read the keys, write the order
@@ -176,8 +187,9 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
     if kernel == "watch":  # original_id only for a faulty particle
         return n * (rb["x"] + rb["v"] + rb["kind"] + rb["cell_of"]) + nf * rb["rho"], 0
     if kernel == "compute_density_rate":  # fluid a and fluid b: x, v, rho, m; kind of all
+        # drho and the count of every row (zero where there is no sum: not gathered)
         fluid_rows = rb["x"] + rb["v"] + rb["rho"] + rb["m"] + rb["cell_of"]
-        return n * rb["kind"] + nf * fluid_rows + 8 * touched, nf * (
+        return n * rb["kind"] + nf * fluid_rows + 8 * touched, n * (
             rb["drho"] + rb["n_fluid_neighbours"])
     if kernel == "update_density_pressure":
         return n * rb["kind"] + nf * (rb["cell_of"] + rb["rho"] + rb["drho"]), nf * (

@@ -257,26 +257,31 @@ class GpuBackend:
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         """Load `restart_state()` arrays back, right after construction from the saved
-        particles (device arrays still in scene order), then sort as the saved run had:
-        the table of the saved positions gives the same order, so the run goes on
-        bit-identically."""
+        particles: sort as the saved run had (the table of the saved positions gives the
+        same order), then write the saved rates in that sorted order, so the run goes on
+        bit-identically. After the sort, not before: the recomputed arrays (acc, drho, ...)
+        are not gathered by build_table, and the next step's first kick reads them."""
         import cupy
 
         st = self.particles
+        loaded = {}
         for name in self._restart_fields():
             if not st.has(name):
                 continue
             if name not in saved:
                 raise ValueError(f"checkpoint has no field {name!r}: it was not written by "
                                  f"a {self.params.integrator!r} run")
-            target = st.front[name]
+            target = st.array(name)
             values = np.asarray(saved[name])
             if values.size != target.size:
                 raise ValueError(f"checkpoint field {name!r} has shape {values.shape}, "
                                  f"expected {tuple(target.shape)}")
-            target[...] = cupy.asarray(values.reshape(target.shape).astype(target.dtype))
+            loaded[name] = cupy.asarray(values.reshape(target.shape).astype(target.dtype))
         self.lost_count[...] = int(saved["lost"])
         self.build_table()
+        scene_index = st.original_id  # of each sorted row
+        for name, values in loaded.items():
+            st.array(name)[...] = values[scene_index]
 
     def neighbour_pairs(self) -> np.ndarray:
         """(P, 2) ordered pairs within the support, found through the table (scene indices)."""

@@ -19,14 +19,28 @@ extern "C" __global__ void compute_density_rate(
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const Physics* __restrict__ phys,       // input
     const Grid* __restrict__ grid,          // input
-    REAL* __restrict__ drho,                // output: (n,) continuity rate [kg/m^3/s] (continuity)
+    REAL* __restrict__ drho,                // output: (n,) continuity rate [kg/m^3/s] (continuity), every row
     REAL* __restrict__ rho_new,             // output: (n,) summed density (summation)
-    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours in the support
-    REAL* __restrict__ shift,               // output: (n, DIM) particle shift [m] (USE_SHIFTING)
+    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours in the support, every row
+    REAL* __restrict__ shift,               // output: (n, DIM) particle shift [m] (USE_SHIFTING), every row
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
-    if (a >= n || kind[a] != FLUID || cell_of[a] < 0) return;
+    if (a >= n) return;
+    if (kind[a] != FLUID || cell_of[a] < 0) {
+        // No sums here, but the row is written all the same: drho, n_fluid_neighbours and
+        // shift have one buffer that build_table does not gather (gpu/state.py RECOMPUTED),
+        // so until now this row held another particle's values.
+#if !SUMMATION
+        drho[a] = R(0.0);
+#endif
+        n_fluid_neighbours[a] = 0;
+#if USE_SHIFTING
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) shift[a * DIM + k] = R(0.0);
+#endif
+        return;
+    }
     const Physics P = *phys;
     const Grid G = *grid;
     // Summation: rho_a = sum_b m_b W_ab, self included (Monaghan 1992).

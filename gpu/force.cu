@@ -36,11 +36,11 @@ extern "C" __global__ void compute_force(
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const Physics* __restrict__ phys,       // input
     const Grid* __restrict__ grid,          // input
-    REAL* __restrict__ acc,                 // output: (n, DIM) [m/s^2]
-    REAL* __restrict__ contact_acc,         // output: (n, DIM) body contact [m/s^2] (USE_BODIES)
-    REAL* __restrict__ visc_max,            // output: (n,) max_b |mu_ab| [m/s]
-    REAL* __restrict__ drho,                // output: (n,) continuity rate (ONE_PASS)
-    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours (ONE_PASS)
+    REAL* __restrict__ acc,                 // output: (n, DIM) [m/s^2], every row
+    REAL* __restrict__ contact_acc,         // output: (n, DIM) body contact [m/s^2] (USE_BODIES), every row
+    REAL* __restrict__ visc_max,            // output: (n,) max_b |mu_ab| [m/s], every row
+    REAL* __restrict__ drho,                // output: (n,) continuity rate (ONE_PASS), every row
+    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours (ONE_PASS), every row
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
@@ -188,9 +188,9 @@ extern "C" __global__ void compute_force(
     }
     visc_max[a] = visc_a;
 #if ONE_PASS
-    if (active && kind_a == FLUID) {
-        drho[a] = rate;
-        n_fluid_neighbours[a] = count;
-    }
+    // every row, zero where the particle has no fluid neighbour sum (walls, bodies, dropped
+    // particles): drho and n_fluid_neighbours have one buffer, not gathered (gpu/state.py)
+    drho[a] = rate;
+    n_fluid_neighbours[a] = count;
 #endif
 }

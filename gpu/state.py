@@ -5,8 +5,19 @@ order of the last sort by (cell hash, original index), with `original_id` mappin
 sorted position back to the scene's index. The alternative, the scene's order plus sorted
 copies for the pair loops, would copy the sorted results back (a scatter) after every
 stage; keeping one order means each stage reads and writes coalesced rows of the same
-index space, and only `build_table` moves data (one gather per array, all in one launch).
+index space, and only `build_table` moves data (one gather per gathered array, all in one
+launch).
 Read-outs (`Particles`, derivatives, pairs) are put back in the scene's order on the host.
+
+Two kinds of per-particle array (`Field.storage`):
+- GATHERED: state that must follow its particle through the sort (positions, velocities,
+  densities, ...): two buffers, gathered from one into the other in each build_table;
+- RECOMPUTED: the rates an evaluation writes (acc, drho, ...). Every integrator's
+  evaluation is build_table then the kernels that write them, nothing reads them in
+  between (twinsph/driver.py), and those kernels write every row, zero where a particle
+  has no sum (walls, bodies, dropped particles): one buffer, never gathered. Between the
+  evaluation and the next sort they are in the same sorted order as the gathered arrays,
+  so read-outs and checkpoints go through `original_id` like the rest.
 
 Shapes: N particles, d = dim; REAL is float32 or float64.
 """
@@ -19,21 +30,31 @@ import numpy as np
 
 from ..particles import Particles
 
-#: Bytes per particle the sort and the table add beyond the gathered arrays: the sort key
-#: and its order (int64 each), the sort's own key/index double buffers (~4 x 8), the sorted
-#: position of each original index (int32), and a summed density (REAL, summation).
+#: Bytes per particle the sort and the table add beyond the particle arrays: the sort key
+#: and its order (int64 each), the sort's own key/index double buffers (~4 x 8) and the
+#: sorted position of each original index (int32). (The summed density, one REAL, is
+#: added by `bytes_per_particle`.)
 SORT_BYTES_PER_PARTICLE = 8 + 8 + 32 + 4
 #: Bytes per cell: cell_start and cell_end (int32).
 BYTES_PER_CELL = 8
 
 
+GATHERED = "gathered"  # follows each sort: two buffers, gathered in build_table
+RECOMPUTED = "recomputed"  # rewritten for every particle after each sort: one buffer
+
+#: Device buffers per row of each storage.
+BUFFERS = {GATHERED: 2, RECOMPUTED: 1}
+
+
 @dataclass(frozen=True)
 class Field:
-    """One per-particle device array: name, columns per particle (0: a 1-D array), dtype."""
+    """One per-particle device array: name, columns per particle (0: a 1-D array), dtype,
+    and how it is stored (GATHERED or RECOMPUTED, see the module docstring)."""
 
     name: str
     columns: int
     dtype: type
+    storage: str = GATHERED
 
     def row_bytes(self) -> int:
         return max(1, self.columns) * np.dtype(self.dtype).itemsize
@@ -41,16 +62,24 @@ class Field:
 
 def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
                     integrator: str, shifting: bool) -> list[Field]:
-    """The arrays that follow the particles through each sort (gathered in build_table).
+    """The per-particle device arrays of a scene.
 
     x_start, v_start, rho_start: the step's start (predictor-corrector); v_start and
-    rho_start alone hold v^{n-1} and rho^{n-1} for 'verlet-dualsphysics'."""
+    rho_start alone hold v^{n-1} and rho^{n-1} for 'verlet-dualsphysics'.
+
+    RECOMPUTED: acc, visc_max, contact_acc (compute_force writes every row);
+    drho, n_fluid_neighbours (compute_density_rate, or the one-pass compute_force, writes
+    every row) and shift (compute_density_rate writes every row). p stays GATHERED: the
+    kernels read it of fluid particles only, which update_density_pressure rewrites after
+    every sort, but state() returns it for every particle, and the p of walls, bodies and
+    dropped particles is set once and never recomputed."""
     fields = [
         Field("x", dim, real), Field("v", dim, real), Field("rho", 0, real),
         Field("p", 0, real), Field("m", 0, real), Field("kind", 0, np.int8),
         Field("original_id", 0, np.int32), Field("cell_of", 0, np.int32),
-        Field("drho", 0, real), Field("acc", dim, real), Field("visc_max", 0, real),
-        Field("n_fluid_neighbours", 0, np.int32),
+        Field("drho", 0, real, RECOMPUTED), Field("acc", dim, real, RECOMPUTED),
+        Field("visc_max", 0, real, RECOMPUTED),
+        Field("n_fluid_neighbours", 0, np.int32, RECOMPUTED),
     ]
     if has_frames:
         fields += [Field("normal", dim, real), Field("tangent1", dim, real),
@@ -58,24 +87,33 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
         if dim == 3:
             fields.append(Field("tangent2", dim, real))
     if has_bodies:
-        fields += [Field("body_id", 0, np.int32), Field("contact_acc", dim, real)]
+        fields += [Field("body_id", 0, np.int32), Field("contact_acc", dim, real, RECOMPUTED)]
     if integrator == "predictor-corrector":
         fields += [Field("x_start", dim, real), Field("v_start", dim, real),
                    Field("rho_start", 0, real)]
     elif integrator == "verlet-dualsphysics":
         fields += [Field("v_start", dim, real), Field("rho_start", 0, real)]
     if shifting:
-        fields.append(Field("shift", dim, real))
+        fields.append(Field("shift", dim, real, RECOMPUTED))
     return fields
 
 
+def field_bytes_per_particle(fields: list[Field]) -> int:
+    """Device bytes per particle of the arrays `fields`: each gathered array twice (it is
+    gathered into a second buffer), each recomputed array once."""
+    return sum(BUFFERS[f.storage] * f.row_bytes() for f in fields)
+
+
+def bytes_per_particle(fields: list[Field], real) -> int:
+    """Device bytes per particle: its arrays, the sort's work space and the summed density."""
+    return field_bytes_per_particle(fields) + SORT_BYTES_PER_PARTICLE + np.dtype(real).itemsize
+
+
 def estimate_device_bytes(n: int, n_cells: int, fields: list[Field], real) -> int:
-    """Device memory a scene needs [bytes]: each gathered array twice (it is gathered into
-    a second buffer), the sort's work space and the cell table, plus 10% and 64 MiB for
-    the compiled modules, CuPy's pool granularity and the body arrays."""
-    per_particle = 2 * sum(f.row_bytes() for f in fields)
-    per_particle += SORT_BYTES_PER_PARTICLE + np.dtype(real).itemsize
-    needed = n * per_particle + n_cells * BYTES_PER_CELL
+    """Device memory a scene needs [bytes]: `bytes_per_particle` for each particle and the
+    cell table, plus 10% and 64 MiB for the compiled modules, CuPy's pool granularity and
+    the body arrays."""
+    needed = n * bytes_per_particle(fields, real) + n_cells * BYTES_PER_CELL
     return int(1.1 * needed) + 64 * 2**20
 
 
@@ -87,7 +125,7 @@ def check_device_memory(n: int, n_cells: int, fields: list[Field], real, device:
     needed = estimate_device_bytes(n, n_cells, fields, real)
     free = int(cupy.cuda.runtime.memGetInfo()[0])
     if needed > free:
-        per_particle = 2 * sum(f.row_bytes() for f in fields) + SORT_BYTES_PER_PARTICLE
+        per_particle = bytes_per_particle(fields, real)
         raise MemoryError(
             f"the scene needs about {needed / 2**20:.1f} MiB of device memory ({needed} bytes "
             f"needed: {n} particles x ~{per_particle} bytes + {n_cells} cells x "
@@ -110,9 +148,11 @@ def host_column(particles: Particles, name: str, n: int, dim: int) -> np.ndarray
 
 
 class DeviceParticles:
-    """Per-particle device arrays (attributes by field name), double-buffered for the sort.
+    """Per-particle device arrays (attributes by field name): the gathered ones
+    double-buffered for the sort (`front`, `back`), the recomputed ones in one buffer each
+    (`single`).
 
-    `reorder(order)` gathers every field into its second buffer in one launch
+    `reorder(order)` gathers every gathered field into its second buffer in one launch
     (reorder_data) and swaps the buffers. Arrays that do not follow the sort (sort keys,
     the sorted position of each original index, the cell table) live beside them.
     """
@@ -123,47 +163,61 @@ class DeviceParticles:
         n, dim = particles.n, particles.dim
         self.n, self.dim, self.n_cells, self.real = n, dim, n_cells, real
         self.fields = fields
+        self.gathered = [f for f in fields if f.storage == GATHERED]
         self.front: dict[str, cupy.ndarray] = {}
         self.back: dict[str, cupy.ndarray] = {}
+        self.single: dict[str, cupy.ndarray] = {}
         for f in fields:
             shape = (n, f.columns) if f.columns else (n,)
             start = host_column(particles, f.name, n, dim)
             if start is None:
-                self.front[f.name] = cupy.zeros(shape, f.dtype)
+                values = cupy.zeros(shape, f.dtype)
             else:
-                self.front[f.name] = cupy.asarray(
+                values = cupy.asarray(
                     np.ascontiguousarray(np.asarray(start).reshape(shape), dtype=f.dtype))
-            self.back[f.name] = cupy.empty(shape, f.dtype)
+            if f.storage == GATHERED:
+                self.front[f.name] = values
+                self.back[f.name] = cupy.empty(shape, f.dtype)
+            else:
+                self.single[f.name] = values
         self.sort_key = cupy.zeros(n, cupy.int64)
         self.sorted_index = cupy.arange(n, dtype=cupy.int32)
         self.rho_new = cupy.zeros(n, real)
         self.cell_start = cupy.full(max(1, n_cells), -1, cupy.int32)
         self.cell_end = cupy.zeros(max(1, n_cells), cupy.int32)
         self.placeholders: dict[np.dtype, cupy.ndarray] = {}
-        row_words = [max(1, f.columns) for f in fields]
-        word_bytes = [np.dtype(f.dtype).itemsize for f in fields]
+        gathered = self.gathered
+        row_words = [max(1, f.columns) for f in gathered]
+        word_bytes = [np.dtype(f.dtype).itemsize for f in gathered]
         self.row_words = cupy.asarray(np.asarray(row_words, np.int32))
         self.word_bytes = cupy.asarray(np.asarray(word_bytes, np.int32))
         # pointer tables: [0] gathers front -> back, [1] back -> front (after a swap)
-        fronts = cupy.asarray(np.asarray([self.front[f.name].data.ptr for f in fields], np.uint64))
-        backs = cupy.asarray(np.asarray([self.back[f.name].data.ptr for f in fields], np.uint64))
+        fronts = cupy.asarray(np.asarray([self.front[f.name].data.ptr for f in gathered],
+                                         np.uint64))
+        backs = cupy.asarray(np.asarray([self.back[f.name].data.ptr for f in gathered],
+                                        np.uint64))
         self.tables = ((fronts, backs), (backs, fronts))
         self.parity = 0
 
     def __getattr__(self, name: str):
-        front = self.__dict__.get("front")
-        if front is not None and name in front:
-            return front[name]
+        for buffers in ("front", "single"):
+            arrays = self.__dict__.get(buffers)
+            if arrays is not None and name in arrays:
+                return arrays[name]
         raise AttributeError(name)
 
     def has(self, name: str) -> bool:
-        return name in self.front
+        return name in self.front or name in self.single
+
+    def array(self, name: str):
+        """The field's current buffer (sorted order, as every field between stages)."""
+        return self.front[name] if name in self.front else self.single[name]
 
     def optional(self, name: str, dtype=None):
         """The field, or a small placeholder of `dtype` (default REAL) for a kernel compiled
         without the term that reads it."""
-        if name in self.front:
-            return self.front[name]
+        if self.has(name):
+            return self.array(name)
         import cupy
 
         key = np.dtype(self.real if dtype is None else dtype)
@@ -172,10 +226,11 @@ class DeviceParticles:
         return self.placeholders[key]
 
     def reorder(self, reorder_data, order) -> None:
-        """Gather every field into sorted order: new[i] = old[order[i]] (one launch)."""
+        """Gather every gathered field into sorted order: new[i] = old[order[i]] (one
+        launch). The recomputed fields keep their rows until their kernels rewrite them."""
         sources, targets = self.tables[self.parity]
         blocks = min(4096, (self.n + 255) // 256)
-        reorder_data((blocks, len(self.fields)), (256,),
+        reorder_data((blocks, len(self.gathered)), (256,),
                      (order, sources, targets, self.row_words, self.word_bytes, np.int32(self.n)))
         self.front, self.back = self.back, self.front
         self.parity ^= 1
@@ -183,7 +238,7 @@ class DeviceParticles:
     def to_scene_order(self, name: str) -> np.ndarray:
         """Host copy of a field in the scene's particle order (float fields as float64)."""
         order = self.front["original_id"].get()
-        values = self.front[name].get()
+        values = self.array(name).get()
         out = np.empty_like(values)
         out[order] = values
         if np.issubdtype(out.dtype, np.floating):
