@@ -8,9 +8,15 @@ Total energy (2D: per metre of depth) of fluid and body particles,
 with the Tait fluid's specific internal energy e(rho) = int_rho0^rho p / rho'^2 drho'
 (FORMULAS.md 2; p = B [(rho/rho0)^gamma - 1] + p_background):
     e = B / ((gamma - 1) rho0) [(rho/rho0)^(gamma-1) - 1] + (B - p_b) (1/rho - 1/rho0)
-(gamma = 1: B/rho0 ln(rho/rho0) + ...). Left out: the wall force's potential (the walls
-are still) and a body's rotational energy beyond its particles' sum. Artificial viscosity
-dissipates energy by design, so a dam break's E falls; a rise is the warning sign.
+(gamma = 1: B/rho0 ln(rho/rho0) + ...), plus the potential of the repulsive boundary force
+(reference/boundary.py, FORMULAS.md 6.2), pair by pair,
+    U_ak = m_a m_k / (m_a + m_k) chi(x) beta int_{y/h}^2 Phi(s)/s ds,
+whose derivative along the normal is the force's magnitude (the tangential weight chi is
+held fixed: it is the potential of the force as it acts, along n_k only). Without U a run
+whose first fluid layer starts inside the walls' range shows the wall's push at the start
+as an energy gain. Left out: a body's rotational energy beyond its particles' sum.
+Artificial viscosity dissipates energy by design, so a dam break's E falls; a rise is the
+warning sign.
 The energy scale for the drift is the initial potential energy above the lowest fluid
 particle or the initial kinetic energy, whichever is larger.
 """
@@ -20,9 +26,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from twinsph.gauges import Gauges, kinetic_energy, pressure_at
-from twinsph.particles import BODY, FLUID
+from twinsph.grid import make_grid
+from twinsph.particles import BODY, FLUID, LOST, WALL
+from twinsph.reference.boundary import boundary_strength, monaghan_phi
+from twinsph.reference.table import build_table, table_pairs
 
 
 def internal_energy(rho: np.ndarray, params) -> np.ndarray:
@@ -43,7 +53,76 @@ def total_energy(particles, params) -> float:
     e = np.zeros(len(m))
     fluid = particles.kind[moving] == FLUID
     e[fluid] = internal_energy(particles.rho[moving][fluid], params)
-    return float(np.sum(m * (0.5 * np.sum(v * v, axis=1) - x @ g + e)))
+    bulk = float(np.sum(m * (0.5 * np.sum(v * v, axis=1) - x @ g + e)))
+    return bulk + boundary_potential(particles, params)
+
+
+@njit(cache=True)
+def phi_over_q_integral(q):
+    """int_q^2 Phi(s)/s ds of Monaghan's Phi (reference/boundary.py), piece by piece:
+    (2/3) ln s below 2/3, 2s - 3s^2/4 up to 1, 2 ln s - 2s + s^2/4 up to 2."""
+    if q >= 2.0:
+        return 0.0
+    total = 0.0
+    if q < 1.0:
+        total += (2.0 * math.log(2.0) - 4.0 + 1.0) - (0.0 - 2.0 + 0.25)  # [1, 2]
+        lower = max(q, 2.0 / 3.0)
+        total += (2.0 - 0.75) - (2.0 * lower - 0.75 * lower * lower)  # [lower, 1]
+        if q < 2.0 / 3.0:
+            total += (2.0 / 3.0) * (math.log(2.0 / 3.0) - math.log(q))  # [q, 2/3]
+        return total
+    return (2.0 * math.log(2.0) - 4.0 + 1.0) - (2.0 * math.log(q) - 2.0 * q + 0.25 * q * q)
+
+
+@njit(cache=True)
+def _boundary_potential(pairs, x, m, kind, body_id, normal, tangent1, tangent2, spacing,
+                        curved, h, beta):
+    total = 0.0
+    rak = np.empty(x.shape[1])
+    for j in range(pairs.shape[0]):
+        a, k = pairs[j, 0], pairs[j, 1]
+        ka, kk = kind[a], kind[k]
+        # each force of the law once: on fluid or body a from wall k, on fluid a from body
+        # k, on body a from another body k (the reverse pair holds the other direction)
+        if not ((kk == WALL and (ka == FLUID or ka == BODY))
+                or (kk == BODY and (ka == FLUID or (ka == BODY and body_id[a] != body_id[k])))):
+            continue
+        y = 0.0
+        for d in range(x.shape[1]):
+            rak[d] = x[a, d] - x[k, d]
+            y += rak[d] * normal[k, d]
+        if y <= 0.0 or y >= 2.0 * h:
+            continue
+        strength = boundary_strength(rak, k, normal, tangent1, tangent2, spacing, curved, h,
+                                     beta)
+        chi = strength / (beta / y * monaghan_phi(y / h))
+        total += m[a] * m[k] / (m[a] + m[k]) * chi * beta * phi_over_q_integral(y / h)
+    return total
+
+
+def boundary_potential(particles, params) -> float:
+    """The repulsive boundary force's potential U = sum U_ak [J] (module docstring), over
+    the pairs within 2h found with the reference's table on a grid around the particles
+    (not periodic: no case has walls across a periodic axis)."""
+    boundary = (particles.kind == WALL) | (particles.kind == BODY)
+    if not boundary.any():
+        return 0.0
+    active = particles.kind != LOST
+    x = np.ascontiguousarray(particles.x[active])
+    support = params.support
+    grid = make_grid(x.min(axis=0) - support, x.max(axis=0) + support, support)
+    n = len(x)
+    head = np.full(int(np.prod(grid.shape)), -1, np.int64)
+    next_in_cell = np.full(n, -1, np.int64)
+    cell_of = np.full(n, -1, np.int64)
+    kind = np.ascontiguousarray(particles.kind[active])
+    build_table(x, kind, grid, head, next_in_cell, cell_of)
+    pairs = table_pairs(x, grid, head, next_in_cell, cell_of)
+    return float(_boundary_potential(
+        pairs, x, particles.m[active], kind, particles.body_id[active],
+        particles.normal[active], particles.tangent1[active], particles.tangent2[active],
+        particles.spacing[active], particles.curved[active], params.h,
+        0.02 * params.c0**2))
 
 
 def energy_scale(particles, params) -> float:

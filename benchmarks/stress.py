@@ -22,9 +22,9 @@ fault's message; the command goes on. Groups (`--only`):
 
 Verdicts: 'blew up' (a fault stopped it), 'marginal' (ran, but |rho/rho0 - 1| > 0.1 or the
 energy rose above its start by more than 10% of the scale), 'stable' otherwise. The energy
-leaves out the walls' repulsive potential (`benchmarks.monitor`); the dam break's energy rose
-7% of the scale during the collapse at a/10 (measured), which that term may account for,
-hence 10% and not less.
+counts the repulsive boundary force's potential (`benchmarks.monitor`): without it the fast
+entries, whose first fluid layer starts inside the walls' range, showed the walls' push at
+the start as a gain of 48-87% of the scale (a tank with no body gained as much).
 Resolutions are coarse (dx = a/10, H/10, D/10): these are stability runs, not accuracy runs.
 """
 
@@ -283,8 +283,9 @@ def write_report(rows, extra, cfl, out_dir: Path, backend: str, command: str,
              f"Command: `{command}`  ", f"Date: {_dt.date.today().isoformat()}; git commit "
              f"{git_commit()}; device: {device}.  ",
              "Energy drift: (E_end - E_0) / scale, E the fluid and body particles' kinetic, "
-             "potential and Tait internal energy, scale max(initial potential energy above "
-             "the lowest fluid particle, initial kinetic energy); artificial viscosity "
+             "potential and Tait internal energy and the repulsive walls' potential, scale "
+             "max(initial potential energy above the lowest fluid particle, initial kinetic "
+             "energy); artificial viscosity "
              "dissipates, so a fall is expected where the water moves. Gain: the largest "
              "E(t) - E_0 over the scale. Verdicts: 'blew up' (fault), 'marginal' "
              f"(|rho/rho0 - 1| > {DENSITY_LIMIT} or gain > {ENERGY_GAIN_LIMIT}), 'stable'.", "",

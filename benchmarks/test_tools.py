@@ -145,3 +145,60 @@ def test_onepass_trace_follows_one_particle_step_by_step(tmp_path):
     assert [r["phase"] for r in rows[:-1]] == ["euler", "verlet", "verlet"]
     assert rows[-1] == {"precision": "float64", "end": 3, "fault": None}
     assert all(r["fluid_neighbours"] > 0 and r["rho"] > 900 for r in rows[:-1])
+
+
+def test_phi_over_q_integral_is_the_integral_of_phi_over_q():
+    """int_q^2 Phi(s)/s ds against a fine trapezoid sum, and its derivative -Phi(q)/q."""
+    from twinsph.reference.boundary import monaghan_phi
+
+    from .monitor import phi_over_q_integral
+
+    for q in (0.1, 0.5, 2 / 3, 0.8, 1.0, 1.3, 1.9):
+        s = np.linspace(q, 2.0, 200_001)
+        f = np.array([monaghan_phi(v) / v for v in s])
+        quadrature = float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(s)))
+        assert phi_over_q_integral(q) == pytest.approx(quadrature, rel=1e-6), q
+        eps = 1e-6
+        slope = (phi_over_q_integral(q + eps) - phi_over_q_integral(q - eps)) / (2 * eps)
+        if abs(q - 2 / 3) > 1e-3 and abs(q - 1.0) > 1e-3:
+            assert slope == pytest.approx(-monaghan_phi(q) / q, rel=1e-5), q
+    assert phi_over_q_integral(2.0) == 0.0
+
+
+def test_boundary_potential_falls_at_the_rate_the_wall_pushes():
+    """A fluid particle above a tank floor moved along the normal: -dU/dy is the force the
+    walls put on it along y (m_a sum_k m_k/(m_a + m_k) Gamma chi n_k.y), and U is zero once
+    it is 2h from every wall particle."""
+    from twinsph import cases
+    from twinsph.reference.boundary import boundary_strength
+
+    from .monitor import boundary_potential
+
+    scene = cases.get("hydrostatic", dim=2, water_depth=0.2, dx=0.02)
+    params = scene.resolve()
+    particles, _ = build_particles(scene, params)
+    fluid = np.flatnonzero(particles.kind == FLUID)
+    a = fluid[0]
+    particles.kind[fluid[1:]] = LOST  # one fluid particle and the tank
+    x0 = particles.x[a].copy()
+    x0[0] = 0.2  # mid-floor, away from the side walls
+    beta = 0.02 * params.c0**2
+    for height in (0.5 * params.h, 0.9 * params.h, 1.4 * params.h):
+        def potential(y):
+            particles.x[a] = [x0[0], y]
+            return boundary_potential(particles, params)
+
+        floor_y = particles.x[particles.kind == WALL][:, 1].min()
+        y = floor_y + height
+        eps = 1e-7
+        slope = (potential(y + eps) - potential(y - eps)) / (2 * eps)
+        particles.x[a] = [x0[0], y]
+        push = 0.0
+        for k in np.flatnonzero(particles.kind == WALL):
+            rak = particles.x[a] - particles.x[k]
+            push += particles.m[k] / (particles.m[a] + particles.m[k]) * boundary_strength(
+                rak, k, particles.normal, particles.tangent1, particles.tangent2,
+                particles.spacing, particles.curved, params.h, beta) * particles.normal[k, 1]
+        assert -slope == pytest.approx(particles.m[a] * push, rel=1e-5), height
+    particles.x[a] = [x0[0], floor_y + 2.01 * params.h]
+    assert boundary_potential(particles, params) == 0.0
