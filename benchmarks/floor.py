@@ -163,7 +163,8 @@ def field_bytes(dim: int, real) -> dict[str, int]:
 
 
 def gathered_names(dim: int) -> list[str]:
-    """The arrays build_table gathers (the others are rewritten after each sort)."""
+    """The arrays build_table gathers (the others are rewritten after each sort, or are
+    the walls' frame table)."""
     from twinsph.gpu.state import GATHERED
 
     return [f.name for f in dam_break_fields(dim, np.float32) if f.storage == GATHERED]
@@ -196,7 +197,8 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
             rb["rho"] + rb["p"])
     if kernel == "compute_force":  # x of every candidate; fluid rows; wall frames near fluid
         fluid_rows = rb["v"] + rb["rho"] + rb["p"] + rb["m"]
-        wall_rows = rb["m"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
+        # a wall's frame row, through its frame_id (gpu/state.py FRAME)
+        wall_rows = rb["m"] + rb["frame_id"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
         if c["dim"] == 3:  # boundary_strength reads whether the wall is curved, and t2
             wall_rows += rb["curved"] + rb["tangent2"]
         read = n * (rb["kind"] + rb["cell_of"]) + nt * rb["x"] + nf * fluid_rows

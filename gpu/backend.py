@@ -24,7 +24,7 @@ from . import force as force_module
 from . import table as table_module
 from .modules import StageKernels, scene_config
 from .physics import as_device_bytes, pack_grid, pack_physics
-from .state import DeviceParticles, check_device_memory, particle_fields
+from .state import DeviceParticles, boundary_rows, check_device_memory, particle_fields
 
 PRECISIONS = {"float32": np.float32, "float64": np.float64}
 NO_FAULT_KEY = np.iinfo(np.uint64).max
@@ -69,8 +69,9 @@ class GpuBackend:
         self.fields = particle_fields(
             particles.dim, self.real, plan.has_walls or plan.has_bodies, plan.has_bodies,
             params.integrator, params.shifting)
-        self.memory_needed = check_device_memory(particles.n, cells, self.fields, self.real,
-                                                 self.device)
+        self.memory_needed = check_device_memory(
+            particles.n, len(boundary_rows(particles.kind)), cells, self.fields, self.real,
+            self.device)
         self.host_particles = particles.copy()
         config = scene_config(params, plan, precision)
         self.kernels = {stage: StageKernels(stage, config)

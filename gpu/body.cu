@@ -7,6 +7,7 @@
 //                         fixed-shape tree: the sums do not depend on the sort order
 //   move_body             one thread per body, one integrator phase
 //   place_body_particles  r_k = R + Q offset_k, v_k = V + omega x (r_k - R), frames rotated
+//                         (into the frame table's rows, through frame_id)
 // Body particles are found through `members` (original indices, body by body, ascending)
 // and `sorted_index` (the sorted position of each original index, from build_table).
 #include "sph.cuh"
@@ -190,6 +191,7 @@ extern "C" __global__ void place_body_particles(
     const int* __restrict__ members,        // input: (n_members,) original indices
     const int* __restrict__ member_body,    // input: (n_members,) body of each member
     const int* __restrict__ sorted_index,   // input: (n,) sorted position of each original index
+    const int* __restrict__ frame_id,       // input: (n,) frame-table row of each sorted particle
     const double* __restrict__ offset,      // input: (n_members, DIM) body-frame offsets [m]
     const double* __restrict__ offset_normal,    // input: (n_members, DIM)
     const double* __restrict__ offset_tangent1,  // input: (n_members, DIM)
@@ -200,15 +202,16 @@ extern "C" __global__ void place_body_particles(
     const double* __restrict__ rotation,    // input: (nb, 9) Q from move_body
     REAL* __restrict__ x,                   // output: (n, DIM) body particles' positions
     REAL* __restrict__ v,                   // output: (n, DIM) and velocities
-    REAL* __restrict__ normal,              // output: (n, DIM) lab-frame normals
-    REAL* __restrict__ tangent1,            // output: (n, DIM)
-    REAL* __restrict__ tangent2,            // output: (n, DIM) (3D)
+    REAL* __restrict__ normal,              // output: (n_boundary, DIM) lab-frame normals, frame-table rows
+    REAL* __restrict__ tangent1,            // output: (n_boundary, DIM)
+    REAL* __restrict__ tangent2,            // output: (n_boundary, DIM) (3D)
     int n_members)                          // input
 {
     const int j = blockIdx.x * blockDim.x + threadIdx.x;
     if (j >= n_members) return;
     const int b = member_body[j];
     const int k = sorted_index[members[j]];
+    const int f = frame_id[k];  // its row in the frame table (gpu/state.py FRAME)
     const double* rot = &rotation[b * 9];
     double w_lab[3];
 #if DIM == 2
@@ -231,10 +234,10 @@ extern "C" __global__ void place_body_particles(
         }
         arm[i] = s_x;
         x[k * DIM + i] = (REAL)(center[b * DIM + i] + s_x);
-        normal[k * DIM + i] = (REAL)s_n;
-        tangent1[k * DIM + i] = (REAL)s_t1;
+        normal[f * DIM + i] = (REAL)s_n;
+        tangent1[f * DIM + i] = (REAL)s_t1;
 #if DIM == 3
-        tangent2[k * DIM + i] = (REAL)s_t2;  // 2D keeps no second tangent
+        tangent2[f * DIM + i] = (REAL)s_t2;  // 2D keeps no second tangent
 #endif
     }
     double spin[3];

@@ -92,9 +92,10 @@ def move_body(kernels, state, rigid, phase: int, dt) -> None:
 
 
 def place_body_particles(kernels, state, rigid) -> None:
-    """r_k = R + Q offset_k, v_k = V + omega x (r_k - R), frame vectors rotated by Q."""
+    """r_k = R + Q offset_k, v_k = V + omega x (r_k - R), frame vectors rotated by Q (the
+    bodies' rows of the frame table)."""
     kernels.place_body_particles((blocks_for(rigid.n_members),), (THREADS,), (
-        rigid.members, rigid.member_body, state.sorted_index, rigid.offset, rigid.offset_normal,
-        rigid.offset_tangent1, rigid.offset_tangent2, rigid.center, rigid.velocity, rigid.omega,
-        rigid.rotation, state.x, state.v, state.normal, state.tangent1,
-        state.optional("tangent2"), np.int32(rigid.n_members)))
+        rigid.members, rigid.member_body, state.sorted_index, state.frame_id, rigid.offset,
+        rigid.offset_normal, rigid.offset_tangent1, rigid.offset_tangent2, rigid.center,
+        rigid.velocity, rigid.omega, rigid.rotation, state.x, state.v, state.normal,
+        state.tangent1, state.optional("tangent2"), np.int32(rigid.n_members)))

@@ -7,6 +7,8 @@
 //             + g
 //   Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2) if v_ab . r_ab < 0
 // Body particle k: the reaction of the fluid in `acc`, walls and other bodies in `contact_acc`.
+// The surface frames (normal, tangents, spacing, curved) are rows of the frame table, one per
+// wall or body particle, found through frame_id (gpu/state.py FRAME).
 // Defines: USE_WALLS, USE_BODIES, USE_ARTIFICIAL_VISCOSITY, USE_LAMINAR_VISCOSITY,
 // USE_GRAVITY; a scene without walls or bodies carries no boundary code at all.
 // ONE_PASS (integrator 'verlet-dualsphysics'): the same pass also sums the continuity rate
@@ -26,11 +28,12 @@ extern "C" __global__ void compute_force(
     const REAL* __restrict__ m,             // input: (n,) masses [kg]
     const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ body_id,        // input: (n,) body of each body particle (USE_BODIES)
-    const REAL* __restrict__ normal,        // input: (n, DIM) boundary normals (USE_WALLS/BODIES)
-    const REAL* __restrict__ tangent1,      // input: (n, DIM)
-    const REAL* __restrict__ tangent2,      // input: (n, DIM) (3D)
-    const REAL* __restrict__ spacing,       // input: (n, 2)
-    const signed char* __restrict__ curved, // input: (n,)
+    const int* __restrict__ frame_id,       // input: (n,) frame-table row of each wall/body particle, -1 fluid (USE_WALLS/BODIES)
+    const REAL* __restrict__ normal,        // input: (n_boundary, DIM) boundary normals, frame-table rows
+    const REAL* __restrict__ tangent1,      // input: (n_boundary, DIM)
+    const REAL* __restrict__ tangent2,      // input: (n_boundary, DIM) (3D)
+    const REAL* __restrict__ spacing,       // input: (n_boundary, 2)
+    const signed char* __restrict__ curved, // input: (n_boundary,)
     const int* __restrict__ cell_of,        // input: (n,)
     const int* __restrict__ cell_start,     // input: (n_cells,)
     const int* __restrict__ cell_end,       // input: (n_cells,)
@@ -75,6 +78,7 @@ extern "C" __global__ void compute_force(
         for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
 #if USE_BODIES
         const int body_a = body_id[a];
+        const int frame_a = is_fluid ? -1 : frame_id[a];  // a body particle's frame row
 #endif
         REAL rab[DIM];
         int centre[3];
@@ -127,12 +131,15 @@ extern "C" __global__ void compute_force(
                     boundary = boundary || kind_b == BODY;
 #endif
                     if (boundary) {
-                        REAL strength = boundary_strength(rab, b, normal, tangent1, tangent2,
-                                                          spacing, curved, h, P.beta_wall);
+                        const int frame_b = frame_id[b];
+                        REAL strength = boundary_strength(rab, frame_b, normal, tangent1,
+                                                          tangent2, spacing, curved, h,
+                                                          P.beta_wall);
                         if (strength != R(0.0)) {
                             REAL scale = m[b] / (m_a + m[b]) * strength;
 #pragma unroll
-                            for (int k = 0; k < DIM; ++k) acc_a[k] += scale * normal[b * DIM + k];
+                            for (int k = 0; k < DIM; ++k)
+                                acc_a[k] += scale * normal[frame_b * DIM + k];
                         }
                     }
                 }
@@ -142,12 +149,12 @@ extern "C" __global__ void compute_force(
                     // body particle a: minus the force its surface exerts on fluid particle b
                     REAL rba[DIM];
                     pair_vector(x, b, a, P, rba);
-                    REAL strength = boundary_strength(rba, a, normal, tangent1, tangent2,
+                    REAL strength = boundary_strength(rba, frame_a, normal, tangent1, tangent2,
                                                       spacing, curved, h, P.beta_wall);
                     if (strength != R(0.0)) {
                         REAL scale = m[b] / (m[b] + m_a) * strength;
 #pragma unroll
-                        for (int k = 0; k < DIM; ++k) acc_a[k] -= scale * normal[a * DIM + k];
+                        for (int k = 0; k < DIM; ++k) acc_a[k] -= scale * normal[frame_a * DIM + k];
                     }
                 } else if (
 #if USE_WALLS
@@ -155,18 +162,21 @@ extern "C" __global__ void compute_force(
 #endif
                     (kind_b == BODY && body_id[b] != body_a)) {
                     // body-wall and body-body contact, the same law both ways
-                    REAL push = boundary_strength(rab, b, normal, tangent1, tangent2, spacing,
-                                                  curved, h, P.beta_wall);
+                    const int frame_b = frame_id[b];
+                    REAL push = boundary_strength(rab, frame_b, normal, tangent1, tangent2,
+                                                  spacing, curved, h, P.beta_wall);
                     REAL scale = m[b] / (m_a + m[b]);
 #pragma unroll
-                    for (int k = 0; k < DIM; ++k) contact_a[k] += scale * push * normal[b * DIM + k];
+                    for (int k = 0; k < DIM; ++k)
+                        contact_a[k] += scale * push * normal[frame_b * DIM + k];
                     if (kind_b == BODY) {
                         REAL rba[DIM];
                         pair_vector(x, b, a, P, rba);
-                        REAL back = boundary_strength(rba, a, normal, tangent1, tangent2,
+                        REAL back = boundary_strength(rba, frame_a, normal, tangent1, tangent2,
                                                       spacing, curved, h, P.beta_wall);
 #pragma unroll
-                        for (int k = 0; k < DIM; ++k) contact_a[k] -= scale * back * normal[a * DIM + k];
+                        for (int k = 0; k < DIM; ++k)
+                            contact_a[k] -= scale * back * normal[frame_a * DIM + k];
                     }
                 }
 #endif

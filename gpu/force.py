@@ -22,8 +22,8 @@ def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
     n = state.n
     kernels.compute_force((blocks_for(n, FORCE_THREADS),), (FORCE_THREADS,), (
         state.x, state.v, state.rho, state.p, state.m, state.kind,
-        state.optional("body_id", np.int32), state.optional("normal"),
-        state.optional("tangent1"), state.optional("tangent2"),
+        state.optional("body_id", np.int32), state.optional("frame_id", np.int32),
+        state.optional("normal"), state.optional("tangent1"), state.optional("tangent2"),
         state.optional("spacing"), state.optional("curved", np.int8), state.cell_of,
         state.cell_start, state.cell_end, phys_buffer, grid_buffer, state.acc,
         state.optional("contact_acc"), state.visc_max, state.drho,

@@ -9,7 +9,7 @@ index space, and only `build_table` moves data (one gather per gathered array, a
 launch).
 Read-outs (`Particles`, derivatives, pairs) are put back in the scene's order on the host.
 
-Two kinds of per-particle array (`Field.storage`):
+Three kinds of array (`Field.storage`):
 - GATHERED: state that must follow its particle through the sort (positions, velocities,
   densities, ...): two buffers, gathered from one into the other in each build_table;
 - RECOMPUTED: the rates an evaluation writes (acc, drho, ...). Every integrator's
@@ -17,7 +17,13 @@ Two kinds of per-particle array (`Field.storage`):
   between (twinsph/driver.py), and those kernels write every row, zero where a particle
   has no sum (walls, bodies, dropped particles): one buffer, never gathered. Between the
   evaluation and the next sort they are in the same sorted order as the gathered arrays,
-  so read-outs and checkpoints go through `original_id` like the rest.
+  so read-outs and checkpoints go through `original_id` like the rest;
+- FRAME: the surface frames of the Monaghan (2005) boundary force (normal, tangents,
+  spacing, curved), which only walls and bodies have: one row per boundary particle, in
+  the scene's order of the boundary particles, allocated once and never gathered. A
+  kernel reaches the frame of the particle in sorted row k through the gathered
+  `frame_id[k]` (-1 for fluid). Walls never change theirs; place_body_particles
+  rewrites the bodies' rows as they turn.
 
 Shapes: N particles, d = dim; REAL is float32 or float64.
 """
@@ -28,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..particles import Particles
+from ..particles import BODY, WALL, Particles
 
 #: Bytes per particle the sort and the table add beyond the particle arrays: the sort key
 #: and its order (int64 each), the sort's own key/index double buffers (~4 x 8) and the
@@ -41,15 +47,16 @@ BYTES_PER_CELL = 8
 
 GATHERED = "gathered"  # follows each sort: two buffers, gathered in build_table
 RECOMPUTED = "recomputed"  # rewritten for every particle after each sort: one buffer
+FRAME = "frame"  # one row per boundary particle, never gathered, through frame_id
 
-#: Device buffers per row of each storage.
+#: Device buffers per particle of each per-particle storage.
 BUFFERS = {GATHERED: 2, RECOMPUTED: 1}
 
 
 @dataclass(frozen=True)
 class Field:
-    """One per-particle device array: name, columns per particle (0: a 1-D array), dtype,
-    and how it is stored (GATHERED or RECOMPUTED, see the module docstring)."""
+    """One device array of the particles: name, columns per row (0: a 1-D array), dtype,
+    and how it is stored (GATHERED, RECOMPUTED or FRAME, see the module docstring)."""
 
     name: str
     columns: int
@@ -62,7 +69,7 @@ class Field:
 
 def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
                     integrator: str, shifting: bool) -> list[Field]:
-    """The per-particle device arrays of a scene.
+    """The device arrays of a scene's particles.
 
     x_start, v_start, rho_start: the step's start (predictor-corrector); v_start and
     rho_start alone hold v^{n-1} and rho^{n-1} for 'verlet-dualsphysics'.
@@ -72,7 +79,10 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
     every row) and shift (compute_density_rate writes every row). p stays GATHERED: the
     kernels read it of fluid particles only, which update_density_pressure rewrites after
     every sort, but state() returns it for every particle, and the p of walls, bodies and
-    dropped particles is set once and never recomputed."""
+    dropped particles is set once and never recomputed.
+
+    FRAME (walls or bodies): normal, tangent1, tangent2 (3D), spacing, curved, reached
+    through the gathered frame_id."""
     fields = [
         Field("x", dim, real), Field("v", dim, real), Field("rho", 0, real),
         Field("p", 0, real), Field("m", 0, real), Field("kind", 0, np.int8),
@@ -82,10 +92,11 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
         Field("n_fluid_neighbours", 0, np.int32, RECOMPUTED),
     ]
     if has_frames:
-        fields += [Field("normal", dim, real), Field("tangent1", dim, real),
-                   Field("spacing", 2, real), Field("curved", 0, np.int8)]
+        fields += [Field("frame_id", 0, np.int32),
+                   Field("normal", dim, real, FRAME), Field("tangent1", dim, real, FRAME),
+                   Field("spacing", 2, real, FRAME), Field("curved", 0, np.int8, FRAME)]
         if dim == 3:
-            fields.append(Field("tangent2", dim, real))
+            fields.append(Field("tangent2", dim, real, FRAME))
     if has_bodies:
         fields += [Field("body_id", 0, np.int32), Field("contact_acc", dim, real, RECOMPUTED)]
     if integrator == "predictor-corrector":
@@ -99,9 +110,9 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
 
 
 def field_bytes_per_particle(fields: list[Field]) -> int:
-    """Device bytes per particle of the arrays `fields`: each gathered array twice (it is
-    gathered into a second buffer), each recomputed array once."""
-    return sum(BUFFERS[f.storage] * f.row_bytes() for f in fields)
+    """Device bytes per particle of the per-particle arrays among `fields`: each gathered
+    array twice (it is gathered into a second buffer), each recomputed array once."""
+    return sum(BUFFERS[f.storage] * f.row_bytes() for f in fields if f.storage != FRAME)
 
 
 def bytes_per_particle(fields: list[Field], real) -> int:
@@ -109,26 +120,37 @@ def bytes_per_particle(fields: list[Field], real) -> int:
     return field_bytes_per_particle(fields) + SORT_BYTES_PER_PARTICLE + np.dtype(real).itemsize
 
 
-def estimate_device_bytes(n: int, n_cells: int, fields: list[Field], real) -> int:
-    """Device memory a scene needs [bytes]: `bytes_per_particle` for each particle and the
-    cell table, plus 10% and 64 MiB for the compiled modules, CuPy's pool granularity and
-    the body arrays."""
-    needed = n * bytes_per_particle(fields, real) + n_cells * BYTES_PER_CELL
+def bytes_per_boundary_particle(fields: list[Field]) -> int:
+    """Device bytes per wall or body particle beyond `bytes_per_particle`: its frame row."""
+    return sum(f.row_bytes() for f in fields if f.storage == FRAME)
+
+
+def estimate_device_bytes(n: int, n_boundary: int, n_cells: int, fields: list[Field],
+                          real) -> int:
+    """Device memory a scene of n particles, n_boundary of them walls or bodies, needs
+    [bytes]: `bytes_per_particle` for each particle, `bytes_per_boundary_particle` for each
+    boundary particle and the cell table, plus 10% and 64 MiB for the compiled modules,
+    CuPy's pool granularity and the body arrays."""
+    needed = (n * bytes_per_particle(fields, real)
+              + n_boundary * bytes_per_boundary_particle(fields) + n_cells * BYTES_PER_CELL)
     return int(1.1 * needed) + 64 * 2**20
 
 
-def check_device_memory(n: int, n_cells: int, fields: list[Field], real, device: str) -> int:
+def check_device_memory(n: int, n_boundary: int, n_cells: int, fields: list[Field], real,
+                        device: str) -> int:
     """Raise MemoryError if the scene needs more device memory than is free; returns the
     estimate [bytes]."""
     import cupy
 
-    needed = estimate_device_bytes(n, n_cells, fields, real)
+    needed = estimate_device_bytes(n, n_boundary, n_cells, fields, real)
     free = int(cupy.cuda.runtime.memGetInfo()[0])
     if needed > free:
         per_particle = bytes_per_particle(fields, real)
+        per_boundary = bytes_per_boundary_particle(fields)
         raise MemoryError(
             f"the scene needs about {needed / 2**20:.1f} MiB of device memory ({needed} bytes "
-            f"needed: {n} particles x ~{per_particle} bytes + {n_cells} cells x "
+            f"needed: {n} particles x ~{per_particle} bytes + {n_boundary} wall and body "
+            f"particles x {per_boundary} bytes + {n_cells} cells x "
             f"{BYTES_PER_CELL} bytes, with margin) but only {free / 2**20:.1f} MiB "
             f"({free} bytes free) are free on {device}: use a larger dx (fewer particles), "
             "precision='float32', or a smaller domain (fewer cells)"
@@ -136,21 +158,33 @@ def check_device_memory(n: int, n_cells: int, fields: list[Field], real, device:
     return needed
 
 
+def boundary_rows(kind: np.ndarray) -> np.ndarray:
+    """Scene indices of the wall and body particles, ascending: row j of the frame table
+    is the frame of particle boundary_rows[j]. (Kinds never change but fluid -> LOST.)"""
+    return np.flatnonzero((kind == WALL) | (kind == BODY))
+
+
 def host_column(particles: Particles, name: str, n: int, dim: int) -> np.ndarray | None:
-    """The scene-order host array a field starts from (None: starts at zero)."""
+    """The scene-order host array a per-particle field starts from (None: starts at zero)."""
     if name == "original_id":
         return np.arange(n, dtype=np.int32)
     if name == "cell_of":
         return np.full(n, -1, np.int32)
+    if name == "frame_id":
+        ids = np.full(n, -1, np.int32)
+        rows = boundary_rows(particles.kind)
+        ids[rows] = np.arange(len(rows), dtype=np.int32)
+        return ids
     if hasattr(particles, name):
         return getattr(particles, name)
     return None
 
 
 class DeviceParticles:
-    """Per-particle device arrays (attributes by field name): the gathered ones
+    """The particles' device arrays (attributes by field name): the gathered ones
     double-buffered for the sort (`front`, `back`), the recomputed ones in one buffer each
-    (`single`).
+    (`single`), the frame table of the wall and body particles (`frames`, rows in the
+    scene's order of `boundary_rows`).
 
     `reorder(order)` gathers every gathered field into its second buffer in one launch
     (reorder_data) and swaps the buffers. Arrays that do not follow the sort (sort keys,
@@ -167,7 +201,15 @@ class DeviceParticles:
         self.front: dict[str, cupy.ndarray] = {}
         self.back: dict[str, cupy.ndarray] = {}
         self.single: dict[str, cupy.ndarray] = {}
+        self.frames: dict[str, cupy.ndarray] = {}
+        self.boundary_rows = boundary_rows(particles.kind)
         for f in fields:
+            if f.storage == FRAME:
+                rows = np.asarray(getattr(particles, f.name))[self.boundary_rows]
+                shape = (len(rows), f.columns) if f.columns else (len(rows),)
+                self.frames[f.name] = cupy.asarray(
+                    np.ascontiguousarray(rows.reshape(shape), dtype=f.dtype))
+                continue
             shape = (n, f.columns) if f.columns else (n,)
             start = host_column(particles, f.name, n, dim)
             if start is None:
@@ -200,18 +242,22 @@ class DeviceParticles:
         self.parity = 0
 
     def __getattr__(self, name: str):
-        for buffers in ("front", "single"):
+        for buffers in ("front", "single", "frames"):
             arrays = self.__dict__.get(buffers)
             if arrays is not None and name in arrays:
                 return arrays[name]
         raise AttributeError(name)
 
     def has(self, name: str) -> bool:
-        return name in self.front or name in self.single
+        return name in self.front or name in self.single or name in self.frames
 
     def array(self, name: str):
-        """The field's current buffer (sorted order, as every field between stages)."""
-        return self.front[name] if name in self.front else self.single[name]
+        """The field's current buffer: sorted order for the per-particle fields (between
+        stages), frame-table rows for the frames."""
+        for arrays in (self.front, self.single, self.frames):
+            if name in arrays:
+                return arrays[name]
+        raise KeyError(name)
 
     def optional(self, name: str, dtype=None):
         """The field, or a small placeholder of `dtype` (default REAL) for a kernel compiled
@@ -236,11 +282,18 @@ class DeviceParticles:
         self.parity ^= 1
 
     def to_scene_order(self, name: str) -> np.ndarray:
-        """Host copy of a field in the scene's particle order (float fields as float64)."""
-        order = self.front["original_id"].get()
-        values = self.array(name).get()
-        out = np.empty_like(values)
-        out[order] = values
+        """Host copy of a field in the scene's particle order, one row per particle (float
+        fields as float64). A frame field's fluid rows are zero: fluid particles have no
+        frame (twinsph.particles)."""
+        if name in self.frames:
+            table = self.frames[name].get()
+            out = np.zeros((self.n, *table.shape[1:]), table.dtype)
+            out[self.boundary_rows] = table
+        else:
+            order = self.front["original_id"].get()
+            values = self.array(name).get()
+            out = np.empty_like(values)
+            out[order] = values
         if np.issubdtype(out.dtype, np.floating):
             out = out.astype(np.float64)
         return out
