@@ -79,7 +79,8 @@ class GpuBackend:
         if plan.has_bodies:
             self.kernels["body"] = StageKernels("body", config)
         self.phys_buffer = as_device_bytes(pack_physics(params, self.grid.box_length, self.real))
-        self.grid_buffer = as_device_bytes(pack_grid(self.grid))
+        self.grid_buffer = as_device_bytes(
+            pack_grid(self.grid, table_module.morton_bits(self.grid.shape, particles.n)))
         self.particles = DeviceParticles(particles, self.fields, cells, self.real)
         self.rigid = (body_module.DeviceBodies(particles, bodies, params.gravity)
                       if plan.has_bodies else None)

@@ -73,7 +73,8 @@ struct Grid {
     int shape[3];          // cells per axis (1 on unused axes)
     int n_cells;
     int dim;
-    int pad_[3];
+    int morton_bits;       // bits per axis of a cell's Z-order code (table.cu); 0: row-major
+    int pad_[2];
 };
 
 // ------------------------------------------------------------------ kernels (FORMULAS.md 1)

@@ -2,17 +2,40 @@
 
 The poster's GPU method (Green 2008, CUDA Samples `particles`): each particle's cell hash
 hash = (c_x n_y + c_y) n_z + c_z (the grid of reference.table.make_grid), a device sort of
-the key hash * N + original index (so that within a cell particles stand in ascending
-original index, the order of the reference's linked lists, and every pair sum adds its
-terms in the reference's order), a gather of the state into that order, and each cell's
-[start, end) in the sorted arrays.
+the key (cell order) * N + original index (so that within a cell particles stand in
+ascending original index, the order of the reference's linked lists, and every pair sum adds
+its terms in the reference's order), a gather of the state into that order, and each cell's
+[start, end) in the sorted arrays. The cell order is the cells' Z-order (Morton) code, so
+that cells near in space are near in memory (table.cu `cell_order_of`); the hash that the
+neighbour loops look cells up by stays row-major.
 """
 
 from __future__ import annotations
 
+import math
+import os
+
 import numpy as np
 
 THREADS = 256
+#: TWINSPH_CELL_ORDER=row-major sorts by the row-major hash itself (for comparisons).
+CELL_ORDERS = ("morton", "row-major")
+
+
+def morton_bits(shape, n: int) -> int:
+    """Bits per axis of the cells' Z-order code, or 0 (row-major order) where the sort key
+    (code * n + original index, the outside bucket 2^(d bits) last) would not fit in an
+    int64, or where TWINSPH_CELL_ORDER asks for row-major."""
+    order = os.environ.get("TWINSPH_CELL_ORDER", "morton")
+    if order not in CELL_ORDERS:
+        raise ValueError(f"TWINSPH_CELL_ORDER={order!r} is not valid: expected one of "
+                         f"{CELL_ORDERS}")
+    if order == "row-major":
+        return 0
+    bits = max(1, math.ceil(math.log2(max(int(s) for s in shape))))
+    if ((1 << (len(shape) * bits)) + 1) * max(n, 1) >= 2**63:
+        return 0
+    return bits
 
 
 def blocks_for(n: int, threads: int = THREADS) -> int:

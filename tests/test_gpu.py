@@ -324,6 +324,33 @@ def test_same_scene_twice_gives_bit_identical_results():
         assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_order_changes_storage_not_results(monkeypatch, dim):
+    """Sorting cells along a Z-order curve (the default) or row-major moves particles to other
+    slots only: within a cell they stay in original-index order and every sum keeps its
+    order, so the runs agree to the bit."""
+    from twinsph.gpu.table import morton_bits
+
+    results = []
+    for order in ("row-major", "morton"):
+        monkeypatch.setenv("TWINSPH_CELL_ORDER", order)
+        scene = cases.get("dam-break-body", dim, dx=0.0146 if dim == 3 else 0.0073)
+        sim = Simulation(scene, backend="gpu", precision="float32")
+        bits = morton_bits(sim.backend.grid.shape, sim.backend.particles.n)
+        assert (bits == 0) == (order == "row-major")
+        sim.run(1e9, max_steps=100, progress=False)
+        stored = sim.backend.particles.original_id.get()  # scene index of each slot
+        particles, bodies = sim.backend.state()
+        results.append((particles, bodies, sim.t, stored))
+    (p1, b1, t1, s1), (p2, b2, t2, s2) = results
+    assert not np.array_equal(s1, s2), "the two orders stored the particles alike"
+    assert t1 == t2
+    for name in ("x", "v", "rho", "p"):
+        assert np.array_equal(getattr(p1, name), getattr(p2, name)), name
+    for name in ("center", "velocity", "force", "torque"):
+        assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
+
+
 def test_scene_too_large_for_device_raises_memory_error(monkeypatch):
     """Before allocating, the backend compares its estimate with the free device memory."""
     import cupy

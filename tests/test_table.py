@@ -346,3 +346,22 @@ def test_wrap_into_box_never_puts_a_position_on_the_far_face():
     assert np.all(x >= lo) and np.all(x < lo + length), x
     assert x[0, 0] == 0.0 and x[1, 1] == -0.5
     assert x[2].tolist() == [0.25, -0.25]
+
+
+def test_gpu_cell_order_bits_fit_the_sort_key(monkeypatch):
+    """The GPU's Z-order of the cells takes enough bits per axis for the longest axis, and
+    falls back to row-major order (0 bits) where code * N + index would overflow an int64
+    or where TWINSPH_CELL_ORDER asks for it (twinsph.gpu.table needs no CuPy for this)."""
+    from twinsph.gpu.table import morton_bits
+
+    monkeypatch.delenv("TWINSPH_CELL_ORDER", raising=False)
+    assert morton_bits(np.array([5, 3]), 1000) == 3
+    assert morton_bits(np.array([1024, 2, 2]), 10**6) == 10
+    assert morton_bits(np.array([1025, 2, 2]), 10**6) == 11
+    assert morton_bits(np.array([2**20, 2**20, 2**20]), 10**3) == 0  # 2^60 * 1000 > 2^63
+    monkeypatch.setenv("TWINSPH_CELL_ORDER", "row-major")
+    assert morton_bits(np.array([5, 3]), 1000) == 0
+    monkeypatch.setenv("TWINSPH_CELL_ORDER", "hilbert")
+    with pytest.raises(ValueError, match="TWINSPH_CELL_ORDER"):
+        morton_bits(np.array([5, 3]), 1000)
+
