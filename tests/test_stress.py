@@ -9,7 +9,12 @@ import pytest
 
 import twinsph
 from benchmarks import stress
-from benchmarks.monitor import internal_energy, total_energy
+from benchmarks.monitor import (
+    boundary_potential,
+    internal_energy,
+    phi_over_q_integral,
+    total_energy,
+)
 from twinsph import cases
 from twinsph.geometry import build_particles
 
@@ -32,9 +37,16 @@ def test_total_energy_of_still_water_is_its_potential_and_internal_energy():
     params = scene.resolve()
     particles, _ = build_particles(scene, params)
     fluid = particles.kind == 0
-    expected = np.sum(particles.m[fluid] * (9.81 * particles.x[fluid, 1]
-                                            + internal_energy(particles.rho[fluid], params)))
-    assert total_energy(particles, params) == pytest.approx(expected, rel=1e-12)
+    bulk = np.sum(particles.m[fluid] * (9.81 * particles.x[fluid, 1]
+                                        + internal_energy(particles.rho[fluid], params)))
+    walls = boundary_potential(particles, params)
+    # the first fluid layer starts h from the wall particles, inside the force's range 2h:
+    # at least the bottom row's share, (m/2) beta int_1^2 Phi(s)/s ds per particle
+    bottom_row = np.isclose(particles.x[fluid, 1], particles.x[fluid, 1].min())
+    floor_share = bottom_row.sum() * 0.5 * particles.m[fluid][0] * 0.02 * params.c0**2 \
+        * phi_over_q_integral(1.0)
+    assert walls >= 0.99 * floor_share > 0
+    assert total_energy(particles, params) == pytest.approx(bulk + walls, rel=1e-12)
 
 
 def test_a_run_that_blows_up_is_a_row_with_its_fault_not_an_error():
