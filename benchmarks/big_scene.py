@@ -58,6 +58,7 @@ def run(dim: int, size: float, steps: int, backend: str, precision: str | None) 
         import cupy
 
         held = device_bytes_in_use() - before
+        row["gather"] = sim.backend.gather  # gpu/state.py gather_mode
         row["device_bytes"] = held
         row["device_bytes_per_particle"] = held / n
         row["estimated_bytes"] = sim.backend.memory_needed  # checked before allocating
@@ -90,7 +91,8 @@ def main(argv=None) -> int:
     record["rows"] = [row]
     path = write_record(record, args.out, f"big_scene-{args.dim}d")
     memory = (f", {row['device_bytes_per_particle']:.0f} B/particle on the device "
-              f"(estimate {row['estimated_bytes'] / row['n_particles']:.0f})"
+              f"(estimate {row['estimated_bytes'] / row['n_particles']:.0f}, "
+              f"{row['gather']} gather)"
               if "device_bytes" in row else "")
     print(f"{args.dim}D dam break, N = {row['n_particles']:,} ({row['n_fluid']:,} fluid), "
           f"{row['precision']}: set-up {row['setup_s']:.1f} s{memory}; {args.steps} steps, "

@@ -175,16 +175,20 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
     n, nf, nt, nwt = c["n"], c["n_fluid"], c["n_touched"], c["n_wall_touched"]
     cells, occupied, touched = c["cells"], c["cells_occupied"], c["cells_touched"]
     gathered = sum(rb[name] for name in gathered_names(c["dim"]))
-    if kernel == "calc_hash":  # x, kind, original_id -> cell_of, sort_key (int64)
-        return n * (rb["x"] + rb["kind"] + rb["original_id"]), n * (rb["cell_of"] + 8)
+    if kernel == "calc_hash":  # x, kind, original_id -> sort_key (int64)
+        return n * (rb["x"] + rb["kind"] + rb["original_id"]), n * 8
     if kernel == "sort":  # the least any sort must do: read the keys, write the order
         return 8 * n, 8 * n
     if kernel == "reorder_data":  # order (int64) and every gathered array, once each
+        # (the 'scratch' gather of large scenes copies each array back too: + gathered
+        # read and written, gpu/state.py)
         return n * (8 + gathered), n * gathered
     if kernel == "memset_cell_start":
         return 0, 4 * cells
-    if kernel == "find_cell_range":  # -> sorted_index (int32), start and end per occupied cell
-        return n * (rb["cell_of"] + rb["original_id"]), 4 * n + 8 * occupied
+    if kernel == "find_cell_range":  # x, kind, original_id -> cell_of, sorted_index (int32),
+        # start and end per occupied cell (the rows either side from cache)
+        read = n * (rb["x"] + rb["kind"] + rb["original_id"])
+        return read, n * (rb["cell_of"] + 4) + 8 * occupied
     if kernel == "watch":  # original_id only for a faulty particle
         return n * (rb["x"] + rb["v"] + rb["kind"] + rb["cell_of"]) + nf * rb["rho"], 0
     if kernel == "compute_density_rate":  # fluid a and fluid b: x, v, rho, m; kind of all

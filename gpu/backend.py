@@ -24,7 +24,13 @@ from . import force as force_module
 from . import table as table_module
 from .modules import StageKernels, scene_config
 from .physics import as_device_bytes, pack_grid, pack_physics
-from .state import DeviceParticles, boundary_rows, check_device_memory, particle_fields
+from .state import (
+    DeviceParticles,
+    boundary_rows,
+    check_device_memory,
+    gather_mode,
+    particle_fields,
+)
 
 PRECISIONS = {"float32": np.float32, "float64": np.float64}
 NO_FAULT_KEY = np.iinfo(np.uint64).max
@@ -68,9 +74,10 @@ class GpuBackend:
             )
         self.fields = particle_fields(
             particles.dim, self.real, plan.has_walls or plan.has_bodies, plan.has_bodies,
-            params.integrator, params.shifting)
+            params.integrator, params.shifting, params.density_method == "summation")
+        self.gather = gather_mode(particles.n)
         self.memory_needed = check_device_memory(
-            particles.n, len(boundary_rows(particles.kind)), cells, self.fields, self.real,
+            particles.n, len(boundary_rows(particles.kind)), cells, self.fields, self.gather,
             self.device)
         self.host_particles = particles.copy()
         config = scene_config(params, plan, precision)
@@ -81,7 +88,7 @@ class GpuBackend:
         self.phys_buffer = as_device_bytes(pack_physics(params, self.grid.box_length, self.real))
         self.grid_buffer = as_device_bytes(
             pack_grid(self.grid, table_module.morton_bits(self.grid.shape, particles.n)))
-        self.particles = DeviceParticles(particles, self.fields, cells, self.real)
+        self.particles = DeviceParticles(particles, self.fields, cells, self.real, self.gather)
         self.rigid = (body_module.DeviceBodies(particles, bodies, params.gravity)
                       if plan.has_bodies else None)
         self.host_bodies = bodies.copy()

@@ -22,12 +22,12 @@ __device__ __forceinline__ int cell_hash_of(const REAL* __restrict__ x, int i, c
     return hash;
 }
 
-// The sort order of the cells: their Z-order (Morton) code, the bits of the cell
-// coordinates interleaved, c_x's bit above c_y's above c_z's at each level. Why: in 3D the
-// 27 cells around a cell lie in 9 runs of the row-major order, a row and a plane of cells
-// apart, so once the particle arrays outgrow the L2 the threads of a block, walking
-// neighbouring particles, read from all over memory; along a Z-order curve cells that are
-// near in space are mostly near in memory. Only the storage order changes: cell_of stays
+// The sort order of the cells: the row-major hash itself (morton_bits 0, the default), or
+// their Z-order (Morton) code, the bits of the cell coordinates interleaved, c_x's bit
+// above c_y's above c_z's at each level (TWINSPH_CELL_ORDER=morton). Why it was tried: in
+// 3D the 27 cells around a cell lie in 9 runs of the row-major order, a row and a plane of
+// cells apart; along a Z-order curve cells that are near in space are mostly near in
+// memory. On an H100 it was 2-5% slower (benchmarks/NOTES.md). Only the storage order changes: cell_of stays
 // the row-major hash (the neighbour loops look cells up by it) and within a cell the order
 // is still by original index, so every particle's sums add the same terms in the same order.
 __device__ __forceinline__ long long cell_order_of(int hash, const Grid& G) {
@@ -49,7 +49,6 @@ extern "C" __global__ void calc_hash(
     REAL* __restrict__ v,                    // input/output: (n, DIM) velocities (zeroed for dropped particles)
     signed char* __restrict__ kind,          // input/output: (n,) FLUID/WALL/BODY/LOST (dropped -> LOST)
     const int* __restrict__ original_id,     // input: (n,) index of each particle in the scene
-    int* __restrict__ cell_of,               // output: (n,) cell hash, -1 outside the grid or lost
     long long* __restrict__ sort_key,        // output: (n,) cell order * n + original_id (outside: last)
     int* __restrict__ lost_count,            // input/output: particles dropped so far
     const Grid* __restrict__ grid,           // input: the cell grid
@@ -83,7 +82,6 @@ extern "C" __global__ void calc_hash(
             atomicAdd(lost_count, 1);
         }
     }
-    cell_of[i] = hash;
     // outside the grid: after every cell (row-major: n_cells; Z-order: 2^(DIM bits))
     long long last = G.morton_bits == 0 ? (long long)G.n_cells : 1LL << (DIM * G.morton_bits);
     long long bucket = hash < 0 ? last : cell_order_of(hash, G);
@@ -119,9 +117,22 @@ extern "C" __global__ void reorder_data(
     }
 }
 
+// The cell of sorted row i, as calc_hash found it before the sort (the same x, bit for
+// bit): -1 for a lost particle or one outside the grid.
+__device__ __forceinline__ int sorted_cell_of(const REAL* __restrict__ x,
+                                              const signed char* __restrict__ kind, int i,
+                                              const Grid& G) {
+    return kind[i] == LOST ? -1 : cell_hash_of(x, i, G);
+}
+
+// cell_of of every sorted row, recomputed here rather than gathered (4 bytes a particle
+// fewer to hold and to move), each cell's range, and the sorted position of each particle.
 extern "C" __global__ void find_cell_range(
-    const int* __restrict__ cell_of,        // input: (n,) sorted cell hashes (-1 last)
+    const REAL* __restrict__ x,             // input: (n, DIM) sorted positions
+    const signed char* __restrict__ kind,   // input: (n,) sorted kinds
     const int* __restrict__ original_id,    // input: (n,) sorted original indices
+    const Grid* __restrict__ grid,          // input: the cell grid
+    int* __restrict__ cell_of,              // output: (n,) sorted cell hashes (-1 last)
     int* __restrict__ cell_start,           // output: (n_cells,) first sorted position per cell (-1: empty, preset)
     int* __restrict__ cell_end,             // output: (n_cells,) one past the last
     int* __restrict__ sorted_index,         // output: (n,) sorted position of each original index
@@ -129,11 +140,13 @@ extern "C" __global__ void find_cell_range(
 {
     int i = blockIdx.x * blockDim.x + threadIdx.x;
     if (i >= n) return;
+    const Grid G = *grid;
     sorted_index[original_id[i]] = i;
-    int hash = cell_of[i];
+    const int hash = sorted_cell_of(x, kind, i, G);
+    cell_of[i] = hash;
     if (hash < 0) return;
-    if (i == 0 || cell_of[i - 1] != hash) cell_start[hash] = i;
-    if (i == n - 1 || cell_of[i + 1] != hash) cell_end[hash] = i + 1;
+    if (i == 0 || sorted_cell_of(x, kind, i - 1, G) != hash) cell_start[hash] = i;
+    if (i == n - 1 || sorted_cell_of(x, kind, i + 1, G) != hash) cell_end[hash] = i + 1;
 }
 
 extern "C" __global__ void watch(

@@ -5,9 +5,11 @@ hash = (c_x n_y + c_y) n_z + c_z (the grid of reference.table.make_grid), a devi
 the key (cell order) * N + original index (so that within a cell particles stand in
 ascending original index, the order of the reference's linked lists, and every pair sum adds
 its terms in the reference's order), a gather of the state into that order, and each cell's
-[start, end) in the sorted arrays. The cell order is the cells' Z-order (Morton) code, so
-that cells near in space are near in memory (table.cu `cell_order_of`); the hash that the
-neighbour loops look cells up by stays row-major.
+[start, end) in the sorted arrays, with each sorted row's cell_of recomputed from its
+position there. The cells are sorted in row-major order; TWINSPH_CELL_ORDER=morton sorts
+them along a Z-order curve instead (table.cu `cell_order_of`; the hash that the neighbour
+loops look cells up by stays row-major). Measured on an H100 (benchmarks/NOTES.md,
+session 6) the Z-order was 2-5% slower in 3D, so it is not the default.
 """
 
 from __future__ import annotations
@@ -18,15 +20,15 @@ import os
 import numpy as np
 
 THREADS = 256
-#: TWINSPH_CELL_ORDER=row-major sorts by the row-major hash itself (for comparisons).
-CELL_ORDERS = ("morton", "row-major")
+#: TWINSPH_CELL_ORDER=morton sorts the cells along a Z-order curve (for comparisons).
+CELL_ORDERS = ("row-major", "morton")
 
 
 def morton_bits(shape, n: int) -> int:
     """Bits per axis of the cells' Z-order code, or 0 (row-major order) where the sort key
     (code * n + original index, the outside bucket 2^(d bits) last) would not fit in an
-    int64, or where TWINSPH_CELL_ORDER asks for row-major."""
-    order = os.environ.get("TWINSPH_CELL_ORDER", "morton")
+    int64, or unless TWINSPH_CELL_ORDER asks for morton."""
+    order = os.environ.get("TWINSPH_CELL_ORDER", "row-major")
     if order not in CELL_ORDERS:
         raise ValueError(f"TWINSPH_CELL_ORDER={order!r} is not valid: expected one of "
                          f"{CELL_ORDERS}")
@@ -50,14 +52,14 @@ def build_table(kernels, state, grid_buffer, phys_buffer, lost_count, fault, dro
     n = state.n
     blocks = (blocks_for(n),)
     kernels.calc_hash(blocks, (THREADS,), (
-        state.x, state.v, state.kind, state.original_id, state.cell_of, state.sort_key,
+        state.x, state.v, state.kind, state.original_id, state.sort_key,
         lost_count, grid_buffer, np.int32(drop), np.int32(n)))
     order = cupy.argsort(state.sort_key)
     state.reorder(kernels.reorder_data, order)
     state.cell_start.data.memset_async(0xFF, state.cell_start.nbytes)  # -1: empty cell
     kernels.find_cell_range(blocks, (THREADS,), (
-        state.cell_of, state.original_id, state.cell_start, state.cell_end, state.sorted_index,
-        np.int32(n)))
+        state.x, state.kind, state.original_id, grid_buffer, state.cell_of, state.cell_start,
+        state.cell_end, state.sorted_index, np.int32(n)))
     kernels.watch(blocks, (THREADS,), (
         state.x, state.v, state.rho, state.kind, state.cell_of, state.original_id, phys_buffer,
         fault, np.int32(n)))

@@ -1,6 +1,6 @@
 """The GPU state's layout and its memory estimate (gpu/state.py), on the CPU: which arrays
-follow the sort, which live in the boundary frame table, and how many bytes a particle
-costs by the estimate."""
+follow the sort, which live in the boundary frame table, how the scratch gather packs its
+groups, and how many bytes a particle costs by the estimate."""
 
 from __future__ import annotations
 
@@ -17,13 +17,17 @@ from twinsph.gpu.state import (
     bytes_per_boundary_particle,
     bytes_per_particle,
     estimate_device_bytes,
+    gather_mode,
     host_column,
     particle_fields,
+    scratch_groups,
+    scratch_row_bytes,
 )
 from twinsph.particles import FLUID
 
-#: The rates an evaluation writes for every particle after each sort: one buffer each.
-RATES = {"drho", "acc", "visc_max", "n_fluid_neighbours", "contact_acc", "shift"}
+#: The rates an evaluation writes for every particle after each sort, and the cell of each
+#: sorted row (find_cell_range): one buffer each.
+RATES = {"drho", "acc", "visc_max", "n_fluid_neighbours", "contact_acc", "shift", "cell_of"}
 #: The surface frames, one row per wall or body particle.
 FRAMES = {"normal", "tangent1", "tangent2", "spacing", "curved"}
 
@@ -37,8 +41,7 @@ def test_only_the_rates_and_frames_escape_the_gather(integrator):
     assert {name for name, s in storage.items() if s == FRAME} == FRAMES
     # p is read out for every particle, and walls', bodies' and dropped particles' p is
     # never recomputed; the step's start values are state, not rates
-    for name in ("x", "v", "rho", "p", "m", "kind", "original_id", "cell_of", "body_id",
-                 "frame_id"):
+    for name in ("x", "v", "rho", "p", "m", "kind", "original_id", "body_id", "frame_id"):
         assert storage[name] == GATHERED, name
     for name in ("x_start", "v_start", "rho_start"):
         if name in storage:
@@ -67,21 +70,71 @@ def test_frame_ids_number_the_walls_and_bodies_in_scene_order():
         assert not np.any(getattr(particles, name)[particles.kind == FLUID]), name
 
 
-# The dam break (walls, no body, velocity Verlet), bytes per particle: gathered arrays twice,
-# recomputed ones once, then the sort's 52 and the summed density. 3D float32: gathered
-# x, v 24 + rho, p, m 12 + kind 1 + original_id, cell_of, frame_id 12 = 49, twice = 98;
-# drho, acc, visc_max, n_fluid_neighbours 24; 52 + 4. Each wall particle adds its frame row
-# once: normal, tangent1, tangent2 36 + spacing 8 + curved 1 = 45.
-@pytest.mark.parametrize("dim,real,per_particle,per_boundary", [
-    (2, np.float32, 158, 25), (2, np.float64, 234, 49),
-    (3, np.float32, 178, 45), (3, np.float64, 274, 89),
+def test_summation_density_alone_holds_a_summed_density():
+    def names(summation):
+        return {f.name: f.storage for f in particle_fields(
+            2, np.float32, has_frames=True, has_bodies=False, integrator="verlet",
+            shifting=False, summation=summation)}
+    assert "rho_new" not in names(False)
+    assert names(True)["rho_new"] == RECOMPUTED
+
+
+# The dam break (walls, no body, velocity Verlet), bytes per particle: gathered arrays twice
+# ('double') or once plus a scratch row as wide as the widest ('scratch'), recomputed ones
+# once, then the sort's 52. 3D float32: gathered x, v 24 + rho, p, m 12 + kind 1 +
+# original_id, frame_id 8 = 45, twice = 90, or 45 + 12 = 57; drho, acc, visc_max,
+# n_fluid_neighbours, cell_of 28; 52. Each wall particle adds its frame row once: normal,
+# tangent1, tangent2 36 + spacing 8 + curved 1 = 45.
+@pytest.mark.parametrize("dim,real,double,scratch,per_boundary", [
+    (2, np.float32, 150, 121, 25), (2, np.float64, 222, 173, 49),
+    (3, np.float32, 170, 137, 45), (3, np.float64, 262, 205, 89),
 ])
-def test_dam_break_bytes_per_particle(dim, real, per_particle, per_boundary):
+def test_dam_break_bytes_per_particle(dim, real, double, scratch, per_boundary):
     fields = particle_fields(dim, real, has_frames=True, has_bodies=False,
                              integrator="verlet", shifting=False)
-    assert bytes_per_particle(fields, real) == per_particle
+    assert bytes_per_particle(fields, "double") == double
+    assert bytes_per_particle(fields, "scratch") == scratch
     assert bytes_per_boundary_particle(fields) == per_boundary
     n, n_boundary, cells = 10**6, 54_321, 123_456
-    needed = per_particle * n + per_boundary * n_boundary + BYTES_PER_CELL * cells
-    assert (estimate_device_bytes(n, n_boundary, cells, fields, np.dtype(real))
-            == int(1.1 * needed) + 2**26)
+    for gather, per_particle in (("double", double), ("scratch", scratch)):
+        needed = per_particle * n + per_boundary * n_boundary + BYTES_PER_CELL * cells
+        assert (estimate_device_bytes(n, n_boundary, cells, fields, gather)
+                == int(1.1 * needed) + 2**26)
+
+
+@pytest.mark.parametrize("dim,integrator", [(2, "verlet"), (3, "predictor-corrector"),
+                                            (3, "verlet-dualsphysics")])
+@pytest.mark.parametrize("n", [1, 1000, 12_345])
+def test_scratch_groups_hold_every_gathered_array_once_within_the_scratch(dim, integrator, n):
+    fields = particle_fields(dim, np.float32, has_frames=True, has_bodies=True,
+                             integrator=integrator, shifting=True)
+    gathered = {f.name: f.row_bytes() for f in fields if f.storage == GATHERED}
+    groups = scratch_groups(fields, n)
+    names = [name for g in groups for name in g.names]
+    assert sorted(names) == sorted(gathered)  # each once
+    width = scratch_row_bytes(fields)
+    assert width == max(gathered.values())
+    for g in groups:
+        assert sum(g.sizes) <= n * width  # the rows fit one scratch row each
+        assert g.sizes == tuple(n * gathered[name] for name in g.names)
+        assert all(offset % 256 == 0 for offset in g.offsets)  # aligned regions
+        ends = [o + s for o, s in zip(g.offsets, g.sizes, strict=True)]
+        # no overlap
+        assert all(end <= start for end, start in zip(ends, g.offsets[1:], strict=False))
+    # fewer launches than arrays: the narrow rows share a group
+    assert len(groups) < len(gathered)
+
+
+def test_gather_mode_follows_the_scene_size_and_the_environment(monkeypatch):
+    from twinsph.gpu.state import SCRATCH_FROM
+
+    monkeypatch.delenv("TWINSPH_GATHER", raising=False)
+    assert gather_mode(SCRATCH_FROM - 1) == "double"
+    assert gather_mode(SCRATCH_FROM) == "scratch"
+    monkeypatch.setenv("TWINSPH_GATHER", "scratch")
+    assert gather_mode(10) == "scratch"
+    monkeypatch.setenv("TWINSPH_GATHER", "double")
+    assert gather_mode(10**9) == "double"
+    monkeypatch.setenv("TWINSPH_GATHER", "triple")
+    with pytest.raises(ValueError, match="TWINSPH_GATHER='triple'"):
+        gather_mode(10)

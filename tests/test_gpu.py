@@ -326,7 +326,7 @@ def test_same_scene_twice_gives_bit_identical_results():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_cell_order_changes_storage_not_results(monkeypatch, dim):
-    """Sorting cells along a Z-order curve (the default) or row-major moves particles to other
+    """Sorting cells row-major (the default) or along a Z-order curve moves particles to other
     slots only: within a cell they stay in original-index order and every sum keeps its
     order, so the runs agree to the bit."""
     from twinsph.gpu.table import morton_bits
@@ -349,6 +349,49 @@ def test_cell_order_changes_storage_not_results(monkeypatch, dim):
         assert np.array_equal(getattr(p1, name), getattr(p2, name)), name
     for name in ("center", "velocity", "force", "torque"):
         assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
+
+
+GATHER_RUNS = [  # (case, dim, settings, CUDA graphs): every kind of gathered array
+    ("dam-break-body", 2, {}, "0"),
+    ("dam-break-body", 3, {}, "0"),
+    ("dam-break-body", 2, {"integrator": "predictor-corrector", "density_method": "summation"},
+     "0"),
+    ("dam-break", 3, {"integrator": "verlet-dualsphysics"}, "0"),
+    ("dam-break-body", 2, {}, "1"),  # the copies back from the scratch in captured graphs
+]
+
+
+@pytest.mark.parametrize("name,dim,settings,graphs", GATHER_RUNS,
+                         ids=["2d", "3d", "2d-pc-summation", "3d-one-pass", "2d-graphs"])
+def test_scratch_gather_gives_the_bits_of_the_double_buffered_gather(monkeypatch, name, dim,
+                                                                     settings, graphs):
+    """Gathering through one scratch buffer (gpu/state.py, 'scratch') instead of into a
+    second buffer of every array moves the same bytes to the same rows: runs agree to the
+    bit, storage order and rates included, and the scratch layout holds fewer bytes."""
+    from twinsph.gpu.state import bytes_per_particle
+
+    monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
+    runs = {}
+    for mode in ("double", "scratch"):
+        monkeypatch.setenv("TWINSPH_GATHER", mode)
+        scene = cases.get(name, dim, dx=0.0146 if dim == 3 else 0.0073, **settings)
+        sim = Simulation(scene, backend="gpu", precision="float32")
+        assert sim.backend.gather == sim.backend.particles.gather == mode
+        sim.run(1e9, max_steps=101, progress=False)  # odd: the double buffers end swapped
+        particles, bodies = sim.backend.state()
+        runs[mode] = (sim, particles, bodies, sim.backend.derivatives(),
+                      sim.backend.particles.original_id.get())
+    (s1, p1, b1, d1, o1), (s2, p2, b2, d2, o2) = runs["double"], runs["scratch"]
+    assert (s1.steps, s1.t) == (s2.steps, s2.t)
+    assert np.array_equal(o1, o2)
+    for name in ("x", "v", "rho", "p", "kind"):
+        assert np.array_equal(getattr(p1, name), getattr(p2, name)), name
+    for name in d1:
+        assert np.array_equal(d1[name], d2[name]), name
+    for name in ("center", "velocity", "angle", "force", "torque"):
+        assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
+    fields = s1.backend.fields
+    assert bytes_per_particle(fields, "scratch") < bytes_per_particle(fields, "double")
 
 
 def test_scene_too_large_for_device_raises_memory_error(monkeypatch):

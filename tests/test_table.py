@@ -349,12 +349,14 @@ def test_wrap_into_box_never_puts_a_position_on_the_far_face():
 
 
 def test_gpu_cell_order_bits_fit_the_sort_key(monkeypatch):
-    """The GPU's Z-order of the cells takes enough bits per axis for the longest axis, and
-    falls back to row-major order (0 bits) where code * N + index would overflow an int64
-    or where TWINSPH_CELL_ORDER asks for it (twinsph.gpu.table needs no CuPy for this)."""
+    """The GPU sorts cells row-major (0 bits) unless TWINSPH_CELL_ORDER=morton; its Z-order
+    takes enough bits per axis for the longest axis, and falls back to row-major order
+    where code * N + index would overflow an int64 (twinsph.gpu.table needs no CuPy)."""
     from twinsph.gpu.table import morton_bits
 
     monkeypatch.delenv("TWINSPH_CELL_ORDER", raising=False)
+    assert morton_bits(np.array([5, 3]), 1000) == 0
+    monkeypatch.setenv("TWINSPH_CELL_ORDER", "morton")
     assert morton_bits(np.array([5, 3]), 1000) == 3
     assert morton_bits(np.array([1024, 2, 2]), 10**6) == 10
     assert morton_bits(np.array([1025, 2, 2]), 10**6) == 11
