@@ -6,7 +6,8 @@
 `--size` is the fluid-particle target (benchmarks.scenes.dam_break); the tank's walls come on
 top (8.2e7 fluid makes ~1.0e8 in all in 3D). Reports, into a JSON record: the set-up time
 (scene to particles, host to device, kernels compiled), the device memory the scene holds
-(CuPy's pool after set-up, over the particle count) beside the estimate that
+(CuPy's pool: its live arrays after set-up, and all it holds after the steps, the sort's
+cached work space included, each over the particle count) beside the estimate that
 `gpu/state.py` checks before it allocates, and the time of each of `--steps` single steps
 (between CUDA events; the kernels were compiled in the set-up). The reference
 backend runs the same code at small sizes, so the tool is tested on a CPU.
@@ -22,7 +23,7 @@ from twinsph import Simulation
 
 from .record import run_record, write_record
 from .scenes import dam_break, parse_size
-from .timing import device_bytes_in_use
+from .timing import device_bytes_in_use, device_bytes_reserved
 
 
 def timed_step(sim: Simulation) -> float:
@@ -45,6 +46,7 @@ def run(dim: int, size: float, steps: int, backend: str, precision: str | None) 
     scene = dam_break(size, dim)
     on_gpu = backend == "gpu"
     before = device_bytes_in_use() if on_gpu else 0
+    reserved_before = device_bytes_reserved() if on_gpu else 0
     start = time.perf_counter()
     sim = Simulation(scene, backend=backend, precision=precision)
     setup_s = time.perf_counter() - start
@@ -67,6 +69,10 @@ def run(dim: int, size: float, steps: int, backend: str, precision: str | None) 
     samples = [timed_step(sim) for _ in range(steps)]
     sim._read_clock()
     sim._check()  # a fault in the steps is a failed demonstration, not a timing
+    if on_gpu:
+        reserved = device_bytes_reserved() - reserved_before
+        row["device_bytes_reserved"] = reserved
+        row["device_bytes_reserved_per_particle"] = reserved / n
     row.update({"step_s": samples, "seconds_per_step": statistics.median(samples),
                 "ns_per_particle_step": 1e9 * statistics.median(samples) / n,
                 "steps_taken": sim.steps, "t": sim.t})
@@ -90,8 +96,9 @@ def main(argv=None) -> int:
               args.precision if args.backend == "gpu" else None)
     record["rows"] = [row]
     path = write_record(record, args.out, f"big_scene-{args.dim}d")
-    memory = (f", {row['device_bytes_per_particle']:.0f} B/particle on the device "
-              f"(estimate {row['estimated_bytes'] / row['n_particles']:.0f}, "
+    memory = (f", {row['device_bytes_per_particle']:.0f} B/particle of live arrays, "
+              f"{row['device_bytes_reserved_per_particle']:.0f} held by the pool after the "
+              f"steps (estimate {row['estimated_bytes'] / row['n_particles']:.0f}, "
               f"{row['gather']} gather)"
               if "device_bytes" in row else "")
     print(f"{args.dim}D dam break, N = {row['n_particles']:,} ({row['n_fluid']:,} fluid), "

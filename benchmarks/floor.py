@@ -74,11 +74,12 @@ STEP = {
     "advect": ["advect_kick", "advect_drift", "advect_kick"],
     "time_step": ["fluid_time_step"],
 }
-#: Estimated traffic of cupy.argsort as called (thrust stable sort by key -> CUB radix sort):
-#: a copy of the keys (read 8, write 8), the index array (write 8), a histogram pass over
-#: the keys (read 8) and 8 passes of 8 bits over 64-bit keys and 64-bit indices (read 16,
-#: write 16 each) [bytes per particle]. An estimate, not a count of the library's kernels.
-SORT_AS_CALLED_BYTES = 8 + 8 + 8 + 8 + 8 * 32
+#: Estimated traffic of the sort as called (ndarray.sort of the int64 keys in place: thrust
+#: stable sort -> CUB radix sort): a histogram pass over the keys (read 8) and 8 passes of
+#: 8 bits over 64-bit keys (read 8, write 8 each) [bytes per particle]. An estimate, not a
+#: count of the library's kernels. (cupy.argsort, used before: ~288, with the 64-bit
+#: index array carried through every pass and a copy of the keys.)
+SORT_AS_CALLED_BYTES = 8 + 8 * 16
 
 
 @njit(cache=True)
@@ -177,12 +178,12 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
     gathered = sum(rb[name] for name in gathered_names(c["dim"]))
     if kernel == "calc_hash":  # x, kind, original_id -> sort_key (int64)
         return n * (rb["x"] + rb["kind"] + rb["original_id"]), n * 8
-    if kernel == "sort":  # the least any sort must do: read the keys, write the order
+    if kernel == "sort":  # the least any sort must do: read the keys, write them sorted
         return 8 * n, 8 * n
-    if kernel == "reorder_data":  # order (int64) and every gathered array, once each
-        # (the 'scratch' gather of large scenes copies each array back too: + gathered
-        # read and written, gpu/state.py)
-        return n * (8 + gathered), n * gathered
+    if kernel == "reorder_data":  # the sorted keys (int64), sorted_index (int32) and every
+        # gathered array, once each (the 'scratch' gather of large scenes copies each array
+        # back too: + gathered read and written, gpu/state.py)
+        return n * (8 + 4 + gathered), n * gathered
     if kernel == "memset_cell_start":
         return 0, 4 * cells
     if kernel == "find_cell_range":  # x, kind, original_id -> cell_of, sorted_index (int32),
@@ -329,10 +330,10 @@ def markdown(result: dict) -> str:
                      if step else f" {floor * 1e6:.1f} | - | - |")
         out.append(line)
     out.append("")
-    out.append(f"The sort's row counts the least a sort must move (read the keys, write the "
-               f"order: 16 B per particle); cupy.argsort as called moves an estimated "
-               f"{SORT_AS_CALLED_BYTES} B per particle (8 radix passes over 64-bit keys and "
-               f"indices).")
+    out.append(f"The sort's row counts the least a sort must move (read the keys, write them "
+               f"sorted: 16 B per particle); the in-place key sort as called moves an "
+               f"estimated {SORT_AS_CALLED_BYTES} B per particle (8 radix passes over 64-bit "
+               f"keys).")
     return "\n".join(out)
 
 

@@ -46,10 +46,20 @@ def synchronize(sim: Simulation) -> None:
 
 
 def device_bytes_in_use() -> int:
-    """Bytes held in CuPy's default memory pool."""
+    """Bytes of live arrays in CuPy's default memory pool (not the blocks it keeps cached
+    for reuse, such as a finished sort's work space)."""
     import cupy
 
     return int(cupy.get_default_memory_pool().used_bytes())
+
+
+def device_bytes_reserved() -> int:
+    """Bytes CuPy's default memory pool holds on the device: live arrays and cached free
+    blocks. Read after some steps, it is the footprint the steps needed at their peak
+    (the sort's work space included), the figure a card must have free."""
+    import cupy
+
+    return int(cupy.get_default_memory_pool().total_bytes())
 
 
 def _reference_steps(sim: Simulation, min_time: float, max_steps: int, warmup: int) -> dict:

@@ -112,7 +112,7 @@ class GpuBackend:
         one = cupy.full((), 1.0, cupy.float64)
         _ = one + self._zero
         _ = 0.5 * one
-        _ = cupy.argsort(cupy.zeros(2, cupy.int64))
+        cupy.zeros(2, cupy.int64).sort()
 
     # ------------------------------------------------------------------ helpers
     def _scalar(self, value):

@@ -43,9 +43,9 @@ import numpy as np
 from ..particles import BODY, WALL, Particles
 
 #: Bytes per particle the sort and the table add beyond the particle arrays: the sort key
-#: and its order (int64 each), the sort's own key/index double buffers (~4 x 8) and the
+#: (int64, sorted in place), the sort's double buffer of it (int64, while it sorts) and the
 #: sorted position of each original index (int32).
-SORT_BYTES_PER_PARTICLE = 8 + 8 + 32 + 4
+SORT_BYTES_PER_PARTICLE = 8 + 8 + 4
 #: Bytes per cell: cell_start and cell_end (int32).
 BYTES_PER_CELL = 8
 
@@ -261,7 +261,7 @@ class DeviceParticles:
     in one buffer each (`single`), the frame table of the wall and body particles
     (`frames`, rows in the scene's order of `boundary_rows`).
 
-    `reorder(order)` gathers every gathered field into sorted order: 'double' into the
+    `reorder()` gathers every gathered field into the order of the sorted keys: 'double' into the
     second buffers in one launch (reorder_data), then swaps the buffers; 'scratch' group by
     group into the scratch buffer, each array then copied back into its own buffer (the
     buffers never move). Arrays that do not follow the sort (sort keys, the sorted position
@@ -372,22 +372,24 @@ class DeviceParticles:
             self.placeholders[key] = cupy.zeros(3, key)
         return self.placeholders[key]
 
-    def reorder(self, reorder_data, order) -> None:
-        """Gather every gathered field into sorted order: new[i] = old[order[i]]. The
-        recomputed fields keep their rows until their kernels rewrite them."""
+    def reorder(self, reorder_data) -> None:
+        """Gather every gathered field into the order of the sorted keys: new[i] =
+        old[sorted_index[sort_key[i] mod n]] (table.cu reorder_data). The recomputed fields
+        keep their rows until their kernels rewrite them."""
         blocks = min(4096, (self.n + 255) // 256)
+        order = (self.sort_key, self.sorted_index)
         if self.gather == "double":
             sources, targets = self.tables[self.parity]
             _, _, row_words, word_bytes = self.launches[0]
             reorder_data((blocks, len(self.gathered)), (256,),
-                         (order, sources, targets, row_words, word_bytes, np.int32(self.n)))
+                         (*order, sources, targets, row_words, word_bytes, np.int32(self.n)))
             self.front, self.back = self.back, self.front
             self.parity ^= 1
             return
         for group, tables in zip(self.groups, self.launches, strict=True):
             sources, targets, row_words, word_bytes = tables
             reorder_data((blocks, len(group.names)), (256,),
-                         (order, sources, targets, row_words, word_bytes, np.int32(self.n)))
+                         (*order, sources, targets, row_words, word_bytes, np.int32(self.n)))
             for name, offset, size in zip(group.names, group.offsets, group.sizes,
                                           strict=True):
                 if size:

@@ -88,8 +88,14 @@ extern "C" __global__ void calc_hash(
     sort_key[i] = bucket * (long long)n + (long long)original_id[i];
 }
 
+// Row i of the new order takes the particle of the i-th smallest key: its original index is
+// key mod n, and where that particle is stored now is sorted_index[key mod n] (written by
+// the last find_cell_range; the scene order, arange, before the first sort). So only the
+// keys are sorted (in place), with no permutation array beside them: 8 bytes a particle
+// sorted instead of 16, and no order array or key copy held through the sort.
 extern "C" __global__ void reorder_data(
-    const long long* __restrict__ order,            // input: (n,) unsorted position of the particle that goes to sorted position i
+    const long long* __restrict__ sorted_key,       // input: (n,) the sort keys, ascending
+    const int* __restrict__ sorted_index,           // input: (n,) present row of each original index
     const unsigned long long* __restrict__ sources, // input: (n_arrays,) device addresses of the arrays, unsorted
     const unsigned long long* __restrict__ targets, // output: (n_arrays,) device addresses of their sorted copies
     const int* __restrict__ row_words,              // input: (n_arrays,) words per particle of each array
@@ -100,7 +106,7 @@ extern "C" __global__ void reorder_data(
     const int words = row_words[array];
     const int bytes = word_bytes[array];
     for (int i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x) {
-        const long long from = order[i];
+        const long long from = sorted_index[sorted_key[i] % n];
         if (bytes == 8) {
             const unsigned long long* s = (const unsigned long long*)sources[array];
             unsigned long long* t = (unsigned long long*)targets[array];

@@ -4,7 +4,9 @@ The poster's GPU method (Green 2008, CUDA Samples `particles`): each particle's 
 hash = (c_x n_y + c_y) n_z + c_z (the grid of reference.table.make_grid), a device sort of
 the key (cell order) * N + original index (so that within a cell particles stand in
 ascending original index, the order of the reference's linked lists, and every pair sum adds
-its terms in the reference's order), a gather of the state into that order, and each cell's
+its terms in the reference's order), a gather of the state into that order (the keys alone
+are sorted: each one names its particle, and sorted_index says where that particle is
+stored), and each cell's
 [start, end) in the sorted arrays, with each sorted row's cell_of recomputed from its
 position there. The cells are sorted in row-major order; TWINSPH_CELL_ORDER=morton sorts
 them along a Z-order curve instead (table.cu `cell_order_of`; the hash that the neighbour
@@ -47,15 +49,13 @@ def blocks_for(n: int, threads: int = THREADS) -> int:
 def build_table(kernels, state, grid_buffer, phys_buffer, lost_count, fault, drop: bool) -> None:
     """Hash, sort and reorder the particles, then find each cell's range and watch for
     faults. No host synchronisation: the sort is CuPy's (Thrust, par_nosync)."""
-    import cupy
-
     n = state.n
     blocks = (blocks_for(n),)
     kernels.calc_hash(blocks, (THREADS,), (
         state.x, state.v, state.kind, state.original_id, state.sort_key,
         lost_count, grid_buffer, np.int32(drop), np.int32(n)))
-    order = cupy.argsort(state.sort_key)
-    state.reorder(kernels.reorder_data, order)
+    state.sort_key.sort()  # in place; reorder_data reads each row's origin from the keys
+    state.reorder(kernels.reorder_data)
     state.cell_start.data.memset_async(0xFF, state.cell_start.nbytes)  # -1: empty cell
     kernels.find_cell_range(blocks, (THREADS,), (
         state.x, state.kind, state.original_id, grid_buffer, state.cell_of, state.cell_start,
