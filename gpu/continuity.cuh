@@ -4,18 +4,21 @@
 //              + delta h c0 V_b 2 (rho_a - rho_b) r_ab . grad W / r^2   (USE_DELTA)
 // (Molteni & Colagrossi 2009), the density difference less its hydrostatic part
 // rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - 1] with DELTA_HYDROSTATIC (Fourtakas et al. 2019).
-// f = dW/dr / r, so grad_a W_ab = f r_ab; vdotr = v_ab . r_ab. The two terms are added to
-// `rate` one after the other, in the reference's order (reference/density.py).
+// f = dW/dr / r, so grad_a W_ab = f r_ab; vdotr = v_ab . r_ab. The difference is taken of
+// diffused_a, diffused_b: rho_a, rho_b, or with DELTA_LAGGED (force.cu, ONE_PASS) the previous
+// step's densities, which damp the three-level step's odd-even mode instead of feeding it.
+// The two terms are added to `rate` one after the other, in the reference's order
+// (reference/density.py add_continuity_pair).
 #pragma once
 #include "sph.cuh"
 
 __device__ __forceinline__ void add_continuity_pair(
-    REAL& rate, REAL vdotr, REAL f, REAL m_b, REAL rho_a, REAL rho_b, const REAL* rab,
-    const Physics& P)
+    REAL& rate, REAL vdotr, REAL f, REAL m_b, REAL rho_a, REAL rho_b, REAL diffused_a,
+    REAL diffused_b, const REAL* rab, const Physics& P)
 {
     rate += m_b * vdotr * f;
 #if USE_DELTA
-    REAL difference = rho_a - rho_b;
+    REAL difference = diffused_a - diffused_b;
 #if DELTA_HYDROSTATIC
     {
         REAL g_dot_r = R(0.0);

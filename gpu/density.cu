@@ -90,7 +90,7 @@ extern "C" __global__ void compute_density_rate(
             REAL vdotr = R(0.0);
 #pragma unroll
             for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
-            add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rab, P);
+            add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b], rab, P);
 #endif
         }
     }

@@ -15,6 +15,7 @@
 // of each fluid particle and counts its fluid neighbours (continuity.cuh, with USE_DELTA and
 // DELTA_HYDROSTATIC as in density.cu), which compute_density_rate does otherwise: the
 // pressure gradient and the density rate then cost one walk over the neighbours, not two.
+// DELTA_LAGGED (scene delta_lagged): the diffusion from rho^{n-1} (rho_previous).
 #include "sph.cuh"
 #if ONE_PASS
 #include "continuity.cuh"
@@ -44,6 +45,7 @@ extern "C" __global__ void compute_force(
     REAL* __restrict__ visc_max,            // output: (n,) max_b |mu_ab| [m/s], every row
     REAL* __restrict__ drho,                // output: (n,) continuity rate (ONE_PASS), every row
     int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours (ONE_PASS), every row
+    const REAL* __restrict__ rho_previous,  // input: (n,) rho^{n-1} (DELTA_LAGGED)
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
@@ -102,7 +104,12 @@ extern "C" __global__ void compute_force(
                     for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
 #if ONE_PASS
                     ++count;
-                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rab, P);
+#if DELTA_LAGGED
+                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_previous[a],
+                                        rho_previous[b], rab, P);
+#else
+                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b], rab, P);
+#endif
 #endif
                     REAL mu = h * vdotr / (r2 + P.eta2);
                     if (fabs(mu) > visc_a) visc_a = fabs(mu);

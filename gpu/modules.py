@@ -39,7 +39,7 @@ STAGE_DEFINES = {
                 "DELTA_HYDROSTATIC", "USE_SHIFTING"),
     "force": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
               "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY", "ONE_PASS",
-              "USE_DELTA", "DELTA_HYDROSTATIC"),
+              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED"),
     "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
                "VERLET_DUALSPHYSICS", "USE_BODIES", "USE_LAMINAR_VISCOSITY"),
     "body": ("DIM",),
@@ -107,6 +107,8 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "PREDICTOR_CORRECTOR": int(params.integrator == "predictor-corrector"),
         "VERLET_DUALSPHYSICS": int(plan.one_pass),
         "ONE_PASS": int(plan.one_pass),
+        "DELTA_LAGGED": int(plan.one_pass and continuity and params.delta > 0
+                            and getattr(params, "delta_lagged", False)),
     }
     return SceneConfig(precision, tuple(sorted(defines.items())))
 

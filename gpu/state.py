@@ -205,6 +205,8 @@ def host_column(particles: Particles, name: str, n: int, dim: int) -> np.ndarray
         return np.arange(n, dtype=np.int32)
     if name == "cell_of":
         return np.full(n, -1, np.int32)
+    if name in ("x_start", "v_start", "rho_start"):  # as the reference: the initial state
+        return getattr(particles, name.removesuffix("_start"))
     if name == "frame_id":
         ids = np.full(n, -1, np.int32)
         rows = boundary_rows(particles.kind)

@@ -60,9 +60,11 @@ class ReferenceBackend:
         self.visc_max = np.zeros(n)
         self.n_fluid_neighbours = np.zeros(n, np.int64)
         self.shift = np.zeros((n, dim) if self.phys.use_shifting else (1, dim))
-        self.x_start = np.zeros((n, dim))
-        self.v_start = np.zeros((n, dim))
-        self.rho_start = np.zeros(n)
+        # the step's start (predictor-corrector) or the previous step (verlet-dualsphysics):
+        # the initial state until a step writes them (delta_lagged reads rho_start at once)
+        self.x_start = self.particles.x.copy()
+        self.v_start = self.particles.v.copy()
+        self.rho_start = self.particles.rho.copy()
         nb = self.bodies.n
         self.body_start = (np.zeros((nb, dim)), np.zeros((nb, dim)), np.zeros(nb),
                            np.zeros((nb, 4)), np.zeros((nb, 3)))
@@ -95,7 +97,7 @@ class ReferenceBackend:
                          pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
                          self.next_in_cell, self.cell_of, self.phys, self.acc,
                          self.contact_acc, self.visc_max, self.drho, self.n_fluid_neighbours,
-                         self.blocks)
+                         self.rho_start, self.blocks)
 
     def compute_rates(self) -> None:
         """The density rate and the force at the same positions, from the pressure of the

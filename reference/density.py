@@ -19,18 +19,21 @@ def tait_pressure(rho, phys):
 
 
 @njit(cache=True, inline="always")
-def add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho_b, rab, phys):
+def add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho_b, diffused_a, diffused_b, rab, phys):
     """`rate` plus the continuity pair term of fluid particle a and fluid neighbour b
     (vdotr = v_ab . r_ab, f = (dW/dr)/r so that grad_a W_ab = f r_ab):
         m_b v_ab . grad_a W_ab
         + delta h c0 V_b 2 (rho_a - rho_b) r_ab . grad W / r^2   (Molteni & Colagrossi 2009)
     with the density difference less its hydrostatic part rho0 [(1 + rho0 g.r_ab / B)^(1/gamma)
-    - 1] for delta_method 'fourtakas' (Fourtakas et al. 2019). The terms are added one after
-    the other, as the GPU's continuity.cuh adds them. Used by `density_rates` and, for the
-    one-pass integrator, by reference/force.py."""
+    - 1] for delta_method 'fourtakas' (Fourtakas et al. 2019). The difference is taken of
+    diffused_a, diffused_b: rho_a, rho_b, or with delta_lagged the previous step's densities
+    (a damping term in the three-level step v^{n+1} = v^{n-1} + 2 dt F^n grows the odd-even
+    mode when evaluated at level n and damps it at level n-1, as in DuFort-Frankel). The
+    terms are added one after the other, as the GPU's continuity.cuh adds them. Used by
+    `density_rates` and, for the one-pass integrator, by reference/force.py."""
     rate += m_b * vdotr * f
     if phys.use_delta:
-        difference = rho_a - rho_b
+        difference = diffused_a - diffused_b
         if phys.hydrostatic_delta:
             g_dot_r = 0.0
             for k in range(rab.shape[0]):
@@ -99,7 +102,7 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                             for k in range(dim):
                                 vdotr += (v[a, k] - v[b, k]) * rab[k]
                             rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
-                                                       rab, phys)
+                                                       rho[a], rho[b], rab, phys)
                 b = next_in_cell[b]
         n_fluid_neighbours[a] = count
         if phys.use_shifting:

@@ -25,7 +25,7 @@ from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 def force_sums(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
     grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, drho,
-    n_fluid_neighbours, first, last,
+    n_fluid_neighbours, rho_previous, first, last,
 ):
     """The sums over neighbours of particles first..last-1 (see `compute_force`); each
     writes only its own entries of the outputs."""
@@ -70,8 +70,13 @@ def force_sums(
                         vdotr += (v[a, k] - v[b, k]) * rab[k]
                     if phys.one_pass:
                         count += 1
-                        rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b], rab,
-                                                   phys)
+                        if phys.delta_lagged:
+                            rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
+                                                       rho_previous[a], rho_previous[b], rab,
+                                                       phys)
+                        else:
+                            rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
+                                                       rho[a], rho[b], rab, phys)
                     mu = h * vdotr / (r2 + phys.eta2)
                     if abs(mu) > visc_max[a]:
                         visc_max[a] = abs(mu)
@@ -138,7 +143,7 @@ def force_sums(
 def compute_force(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
     grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, drho,
-    n_fluid_neighbours, blocks,
+    n_fluid_neighbours, rho_previous, blocks,
 ):
     """Accelerations from the state.
 
@@ -151,7 +156,8 @@ def compute_force(
     [m/s] for the time step; with phys.one_pass (integrator 'verlet-dualsphysics') also
     drho (N,), the continuity rate of every fluid particle, and n_fluid_neighbours (N,),
     summed in the same walk over the neighbours (as the GPU's force kernel with ONE_PASS),
-    which compute_density_pressure does otherwise.
+    which compute_density_pressure does otherwise; rho_previous (N,) holds rho^{n-1}, which
+    the diffusion term reads with phys.delta_lagged.
 
     Compiled as here, prange is range and the stage is serial; reference/parallel.py
     compiles this same function with parallel=True (see `compute_density_pressure`).
@@ -159,4 +165,4 @@ def compute_force(
     for block in prange(blocks.shape[0] - 1):
         force_sums(x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
                    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
-                   drho, n_fluid_neighbours, blocks[block], blocks[block + 1])
+                   drho, n_fluid_neighbours, rho_previous, blocks[block], blocks[block + 1])

@@ -42,6 +42,7 @@ class Physics(NamedTuple):
     use_gravity: bool
     hydrostatic_delta: bool  # delta_method 'fourtakas': the diffusion less its hydrostatic part
     one_pass: bool  # integrator 'verlet-dualsphysics': the force pass also sums the density rate
+    delta_lagged: bool  # one_pass: the diffusion from rho^{n-1} (rho_start), not rho^n
 
 
 def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physics:
@@ -78,4 +79,6 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         use_gravity=bool(np.any(gravity != 0.0)),
         hydrostatic_delta=params.delta_method == "fourtakas",
         one_pass=params.integrator == "verlet-dualsphysics",
+        delta_lagged=(params.delta_lagged and params.integrator == "verlet-dualsphysics"
+                      and params.density_method == "continuity" and params.delta > 0),
     )

@@ -193,12 +193,16 @@ WHOLE_RUNS = [
     ("dam-break", 3, {"dx": 0.0292, "integrator": "verlet-dualsphysics"}),
     ("hydrostatic", 2, {"dx": 0.025, "integrator": "verlet-dualsphysics",
                         "delta_method": "fourtakas", "damping_time": 0.05}),
+    # the diffusion from rho^{n-1} (DELTA_LAGGED)
+    ("dam-break", 3, {"dx": 0.0292, "integrator": "verlet-dualsphysics",
+                      "delta_lagged": True}),
 ]
 _INTEGRATOR_IDS = {"predictor-corrector": "-pc", "verlet-dualsphysics": "-vd"}
 
 
 @pytest.mark.parametrize("name,dim,params", WHOLE_RUNS,
                          ids=[f"{n}-{d}d" + _INTEGRATOR_IDS.get(p.get("integrator"), "")
+                              + ("-lagged" if p.get("delta_lagged") else "")
                               for n, d, p in WHOLE_RUNS])
 def test_whole_run_positions_match_reference_float64(name, dim, params):
     """200 steps on both backends: the same number of steps and positions within 1e-8 of
@@ -392,6 +396,17 @@ def test_scratch_gather_gives_the_bits_of_the_double_buffered_gather(monkeypatch
         assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
     fields = s1.backend.fields
     assert bytes_per_particle(fields, "scratch") < bytes_per_particle(fields, "double")
+
+
+def test_float32_one_pass_dam_break_runs_through_with_the_lagged_diffusion():
+    """The float32 one-pass dam break at a/50 stopped at step 2760 (particle 398 out of the
+    density band: the odd-even mode the diffusion feeds, benchmarks/NOTES.md); with the
+    diffusion from rho^{n-1} it reaches the sweep's end time, 0.32 s."""
+    scene = cases.get("dam-break", 2, dx=0.146 / 50, integrator="verlet-dualsphysics",
+                      delta_lagged=True)
+    sim = Simulation(scene, backend="gpu", precision="float32")
+    sim.run(0.32, progress=False)
+    assert sim.t >= 0.32 and sim.steps > 9000
 
 
 def test_scene_too_large_for_device_raises_memory_error(monkeypatch):

@@ -1,7 +1,7 @@
 """integrator='verlet-dualsphysics': DualSPHysics's three-level Verlet with one neighbour pass
 per step (reference/advect.py), on the reference: the update formulas, the Euler step every
 VERLET_EULER_EVERY steps, what it refuses, momentum, restart and the dam break beside the
-default integrator."""
+default integrator, and delta_lagged, which keeps the step's odd-even mode from growing."""
 
 from __future__ import annotations
 
@@ -140,3 +140,67 @@ def test_one_pass_rates_equal_the_two_stages_to_the_bit(case, dim, dx):
     fluid = be.particles.kind == 0
     for name in ("drho", "acc", "visc_max", "p", "count"):
         assert np.array_equal(one_pass[name][fluid], two_stages[name][fluid]), name
+
+
+def _odd_even_amplitudes(delta_lagged: bool, steps: int = 39) -> np.ndarray:
+    """max_a |rho_a^n - (rho_a^{n-1} + rho_a^{n+1})/2| of a still periodic box (no gravity,
+    no viscosity) after a 0.1% density bump on one particle, step by step from the first
+    (Euler) step to the next Euler step."""
+    side, dx = 0.2, 0.01
+    scene = twinsph.Scene(2, dx, c0=10.0, gravity=(0.0, 0.0), alpha=0.0, periodic=(0, 1),
+                          domain=((0.0, 0.0), (side, side)), integrator="verlet-dualsphysics",
+                          delta_lagged=delta_lagged)
+    count = int(round(side / dx))
+    lattice = (np.arange(count) + 0.5) * dx
+    gx, gy = np.meshgrid(lattice, lattice, indexing="ij")
+    x = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    scene.add_fluid_particles(x, np.zeros_like(x))
+    sim = twinsph.Simulation(scene, backend="reference")
+    sim.backend.particles.rho[len(x) // 2 + count // 2] *= 1.001
+    rho = []
+    for _ in range(steps):
+        sim.run(1e9, max_steps=1, progress=False)
+        rho.append(sim.backend.state()[0].rho)
+    rho = np.array(rho)
+    return np.abs(rho[1:-1] - 0.5 * (rho[:-2] + rho[2:])).max(axis=1)
+
+
+def test_lagged_diffusion_damps_the_odd_even_mode_that_the_diffusion_feeds():
+    """The density diffusion is a damping term: in v^{n+1} = v^{n-1} + 2 dt F^n it makes the
+    alternation between odd and even steps grow from one Euler step to the next (the
+    float32 one-pass dam break stopped on it, benchmarks/NOTES.md); taken from rho^{n-1}
+    (delta_lagged) it makes it decay."""
+    fed = _odd_even_amplitudes(False)
+    damped = _odd_even_amplitudes(True)
+    assert fed[-1] > 10 * fed[0]  # ~50x over the 37 steps
+    assert damped[-1] < 0.5 * damped[0]
+    assert damped[-1] < 0.01 * fed[-1]
+
+
+@pytest.mark.parametrize("integrator", ["verlet", "predictor-corrector"])
+def test_delta_lagged_is_refused_without_previous_densities(integrator):
+    with pytest.raises(ValueError, match="delta_lagged") as raised:
+        twinsph.Simulation(cases.get("dam-break", 2, integrator=integrator, delta_lagged=True),
+                           backend="reference")
+    assert integrator in str(raised.value)
+    with pytest.raises(ValueError, match="delta_lagged='yes'"):
+        cases.get("dam-break", 2, integrator="verlet-dualsphysics", delta_lagged="yes")
+
+
+def test_delta_lagged_is_in_the_plan_and_changes_only_the_diffusion():
+    """With delta = 0 there is no diffusion to lag: the runs agree to the bit; with it, the
+    plan names the term and the run differs."""
+    runs = {}
+    for lagged in (False, True):
+        for delta in (0.0, 0.1):
+            scene = cases.get("dam-break", 2, dx=0.0146, integrator="verlet-dualsphysics",
+                              delta=delta, delta_lagged=lagged)
+            sim = twinsph.Simulation(scene, backend="reference")
+            sim.run(1e9, max_steps=60, progress=False)
+            runs[lagged, delta] = sim
+    assert np.array_equal(runs[False, 0.0].backend.state()[0].x,
+                          runs[True, 0.0].backend.state()[0].x)
+    assert not np.array_equal(runs[False, 0.1].backend.state()[0].x,
+                              runs[True, 0.1].backend.state()[0].x)
+    terms = runs[True, 0.1].plan.terms["compute_rates"]
+    assert any("delta_lagged" in term for term in terms), terms

@@ -45,6 +45,10 @@ PARAMETER_DOCS: dict[str, str] = {
     "delta_method": "density diffusion form: 'molteni' (Molteni & Colagrossi 2009, default) or "
     "'fourtakas' (the same less its hydrostatic part, rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - "
     "1], as in Fourtakas et al. 2019, so that water at rest does not diffuse)",
+    "delta_lagged": "'verlet-dualsphysics' only: the delta-SPH diffusion of the density rate "
+    "from the previous step's densities rho^{n-1} instead of rho^n, so that it damps the "
+    "three-level step's odd-even mode instead of feeding it (benchmarks/NOTES.md); default False "
+    "(DualSPHysics's form)",
     "integrator": "'verlet' (kick-drift-kick, default), 'predictor-corrector' (SPHysics) or "
     "'verlet-dualsphysics' (the three-level Verlet of DualSPHysics, v^{n+1} = v^{n-1} + 2 dt "
     "a^n with an Euler step every 40: one neighbour pass per step, continuity density, no "
@@ -203,7 +207,7 @@ class Scene:
             if number >= 1.0:
                 raise _fail(name, value, "expected 0 < density_band < 1")
             return number
-        if name == "shifting":
+        if name in ("shifting", "delta_lagged"):
             if not isinstance(value, bool):
                 raise _fail(name, value, "expected True or False")
             return value
@@ -364,6 +368,10 @@ class Scene:
             if self.bodies:
                 raise _fail("integrator", integrator,
                             "a scene with bodies needs 'verlet' or 'predictor-corrector'")
+        if p.get("delta_lagged") and integrator != "verlet-dualsphysics":
+            raise _fail("delta_lagged", True,
+                        f"integrator {integrator!r} has no previous step's densities: "
+                        "delta_lagged needs 'verlet-dualsphysics'")
         if p.get("shifting") and u_ref <= 0:
             raise _fail("shifting", True,
                         "particle shifting needs u_ref > 0 (it sets Ma = u_ref/c0)")
@@ -387,6 +395,7 @@ class Scene:
             density_method=p.get("density_method", "continuity"),
             delta=p.get("delta", 0.1),
             delta_method=p.get("delta_method", "molteni"),
+            delta_lagged=p.get("delta_lagged", False),
             integrator=integrator,
             gravity=tuple(gravity),
             cfl=p.get("cfl", 0.2),
@@ -438,6 +447,7 @@ class Parameters:
     shifting: bool
     derived: dict[str, str]
     delta_method: str = "molteni"  # after `derived`: checkpoints written without it still load
+    delta_lagged: bool = False  # the same
 
     def damping_rate(self, t: float) -> float:
         """Settling damping rate zeta(t) = 10/T (1 - t/T) for t < T = damping_time [1/s]."""
