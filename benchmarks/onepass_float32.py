@@ -1,17 +1,19 @@
 """Where the one-pass integrator stops in float32: the dam break of the GPU sweep
 (benchmarks/sweep.py, a/dx = 50, integrator 'verlet-dualsphysics') run to 0.32 s in float32
 and float64, and in float32 with one setting changed at a time (delta-SPH off, alpha 0.1,
-CFL 0.1, a/dx 25 and 100). One JSON row per run: steps, time reached, wall time, and the
-fault if it stopped.
+CFL 0.1, a/dx 25 and 100, the diffusion from rho^{n-1}: delta_lagged). One JSON row per
+run: steps, time reached, wall time, and the fault if it stopped.
 
     python -m benchmarks.onepass_float32 OUT.json        # on a machine with a GPU
     python -m benchmarks.onepass_float32 --trace OUT.json [--particle 398] [--from-step 2600]
                                                         [--to-step 2800] [--backend gpu]
+                                                        [--delta-lagged]
 
 --trace follows one particle (scene index) at a/dx = 50 in float32 and float64, step by
 step from --from-step until it stops or reaches --to-step: its position, speed, density,
 continuity rate, pressure and fluid neighbour count, and the phase of the step (an Euler
-step every 40th), to see what grows before the density leaves its band. `--backend
+step every 40th), to see what grows before the density leaves its band (`--delta-lagged`:
+the same with the diffusion from rho^{n-1}). `--backend
 reference` runs the trace on the CPU (float64 only), to check the tool.
 """
 
@@ -30,7 +32,7 @@ T_END = 0.32  # the sweep's dam-break run [s]
 RUNS = [  # (precision, a/dx, changed setting)
     ("float32", 50, {}), ("float64", 50, {}), ("float32", 50, {"delta": 0.0}),
     ("float32", 50, {"alpha": 0.1}), ("float32", 25, {}), ("float32", 100, {}),
-    ("float32", 50, {"cfl": 0.1}),
+    ("float32", 50, {"cfl": 0.1}), ("float32", 50, {"delta_lagged": True}),
 ]
 
 
@@ -49,12 +51,14 @@ def run_one(precision: str, a_over_dx: int, changed: dict) -> dict:
             "verdict": verdict}
 
 
-def trace(particle: int, first: int, last: int, backend: str, precisions) -> list[dict]:
+def trace(particle: int, first: int, last: int, backend: str, precisions,
+          delta_lagged: bool = False) -> list[dict]:
     """Rows of (precision, step, t, phase, x, |v|, rho, drho, p, fluid neighbours) of one
     particle over steps first..last of the a/dx = 50 dam break, or to where it stopped."""
     rows = []
     for precision in precisions:
-        scene = cases.get("dam-break", 2, dx=COLUMN / 50, integrator="verlet-dualsphysics")
+        scene = cases.get("dam-break", 2, dx=COLUMN / 50, integrator="verlet-dualsphysics",
+                          delta_lagged=delta_lagged)
         sim = Simulation(scene, backend=backend, precision=precision)
         fault = None
         try:
@@ -88,10 +92,13 @@ def main(argv=None) -> int:
     parser.add_argument("--from-step", type=int, default=2600)
     parser.add_argument("--to-step", type=int, default=2800)
     parser.add_argument("--backend", choices=("gpu", "reference"), default="gpu")
+    parser.add_argument("--delta-lagged", action="store_true",
+                        help="trace with the diffusion from rho^{n-1}")
     args = parser.parse_args(argv)
     if args.trace:
         precisions = ("float32", "float64") if args.backend == "gpu" else (None,)
-        rows = trace(args.particle, args.from_step, args.to_step, args.backend, precisions)
+        rows = trace(args.particle, args.from_step, args.to_step, args.backend, precisions,
+                     args.delta_lagged)
         with open(args.out, "w") as f:
             json.dump(rows, f, indent=1)
         for row in rows:
