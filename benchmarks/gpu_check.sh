@@ -16,7 +16,8 @@
 #    each of which takes seconds), and writes $OUT/gpu_bench.json (card, date, command,
 #    git commit, ns per particle-step);
 # 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some
-#    of "ceilings dualsphysics scaling speedup floor stages speedup3d"), into a scratch folder
+#    of "ceilings dualsphysics scaling speedup floor stages speedup3d memory onepass"; the
+#    default leaves out the last two), into a scratch folder
 #    (TWINSPH_BENCH_DIR to keep it), packed after each one into $OUT/bench_results.tar.gz
 #    (the device returns at most 8 files), their log in $OUT/bench.log: the card's ceilings
 #    (benchmarks/ceilings.py), the GPU scaling study in 2D (1e4..1e7) and 3D (1e4..5e6)
@@ -24,7 +25,10 @@
 #    1e4..1e6 in 2D, benchmarks/speedup.py), the floor table with each stage's achieved
 #    fraction (benchmarks/floor.py), the stage benchmarks (pytest-benchmark, both
 #    backends, benchmarks/test_bench_stages.py) and a 3D speed-up (1e4..1e6). About 5
-#    minutes on an H100 on top of the ~100 s above. TWINSPH_GIT_COMMIT names the commit
+#    minutes on an H100 on top of the ~100 s above. "memory": the 3D float32 dam break at
+#    1e7 with each gather (TWINSPH_GATHER=double, scratch) and at 1e8 (benchmarks/big_scene.py:
+#    live and held bytes per particle; ~3 min). "onepass": the float32 one-pass dam breaks
+#    of benchmarks/onepass_float32.py (~1 min). TWINSPH_GIT_COMMIT names the commit
 #    where the machine has no git.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -227,6 +231,19 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
         if wants speedup3d; then  # 3D: the reference takes ~10 s a step at 1e6
             timeout 200 python -m benchmarks.speedup --dim 3 --sizes 1e4 1e5 1e6 \
                 --out "$BENCH/" --figure "$BENCH/speedup-3d.png"
+            pack
+        fi
+        if wants memory; then  # issue 6: bytes per particle of a 3D float32 scene, 1e8 on one card
+            for gather in double scratch; do
+                TWINSPH_GATHER=$gather timeout 60 python -m benchmarks.big_scene --size 1e7 \
+                    --steps 5 --out "$BENCH/big_scene-3d-1e7-$gather.json"
+            done
+            timeout 150 python -m benchmarks.big_scene --size 1e8 --steps 3 \
+                --out "$BENCH/big_scene-3d-1e8.json"
+            pack
+        fi
+        if wants onepass; then  # where the float32 one-pass runs stop, and delta_lagged
+            timeout 150 python -m benchmarks.onepass_float32 "$BENCH/onepass_float32.json"
             pack
         fi
         echo "studies done ($(date -u +%FT%TZ))"
