@@ -8,7 +8,7 @@ top (8.2e7 fluid makes ~1.0e8 in all in 3D). Reports, into a JSON record: the se
 (scene to particles, host to device, kernels compiled), the device memory the scene holds
 (CuPy's pool: its live arrays after set-up, and all it holds after the steps, the sort's
 cached work space included, each over the particle count) beside the estimate that
-`gpu/state.py` checks before it allocates, and the time of each of `--steps` single steps
+`gpu/layout.py` checks before it allocates, and the time of each of `--steps` single steps
 (between CUDA events; the kernels were compiled in the set-up). The reference
 backend runs the same code at small sizes, so the tool is tested on a CPU.
 """
@@ -60,7 +60,7 @@ def run(dim: int, size: float, steps: int, backend: str, precision: str | None) 
         import cupy
 
         held = device_bytes_in_use() - before
-        row["gather"] = sim.backend.gather  # gpu/state.py gather_mode
+        row["gather"] = sim.backend.gather  # gpu/layout.py gather_mode
         row["device_bytes"] = held
         row["device_bytes_per_particle"] = held / n
         row["estimated_bytes"] = sim.backend.memory_needed  # checked before allocating

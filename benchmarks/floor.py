@@ -7,7 +7,7 @@ For one velocity-Verlet step (one force evaluation) of the 2D and the 3D dam bre
 
 - bytes each stage must read and write: every array row a kernel of gpu/*.cu touches, read
   or written once (neighbour rows served from cache), with the row sizes and dtypes of the
-  device state (gpu/state.py `particle_fields`, float32 and float64), summed over the
+  device state (gpu/layout.py `particle_fields`, float32 and float64), summed over the
   stage's launches in a step (`STEP`). The counts are those of the kernels as they stand;
   a changed kernel needs its entry in `kernel_traffic` changed too;
 - neighbour candidates checked and neighbours inside the support per fluid particle,
@@ -151,22 +151,22 @@ def scene_counts(target: float, dim: int) -> dict:
 
 
 def dam_break_fields(dim: int, real) -> list:
-    """The device arrays of the dam break (gpu/state.py `particle_fields`)."""
-    from twinsph.gpu.state import particle_fields
+    """The device arrays of the dam break (gpu/layout.py `particle_fields`)."""
+    from twinsph.gpu.layout import particle_fields
 
     return particle_fields(dim, real, has_frames=True, has_bodies=False,
                            integrator="verlet", shifting=False)
 
 
 def field_bytes(dim: int, real) -> dict[str, int]:
-    """Bytes per row of each device array of the dam break (gpu/state.py)."""
+    """Bytes per row of each device array of the dam break (gpu/layout.py)."""
     return {f.name: f.row_bytes() for f in dam_break_fields(dim, real)}
 
 
 def gathered_names(dim: int) -> list[str]:
     """The arrays build_table gathers (the others are rewritten after each sort, or are
     the walls' frame table)."""
-    from twinsph.gpu.state import GATHERED
+    from twinsph.gpu.layout import GATHERED
 
     return [f.name for f in dam_break_fields(dim, np.float32) if f.storage == GATHERED]
 
@@ -182,7 +182,7 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
         return 8 * n, 8 * n
     if kernel == "reorder_data":  # the sorted keys (int64), sorted_index (int32) and every
         # gathered array, once each (the 'scratch' gather of large scenes copies each array
-        # back too: + gathered read and written, gpu/state.py)
+        # back too: + gathered read and written, gpu/layout.py)
         return n * (8 + 4 + gathered), n * gathered
     if kernel == "memset_cell_start":
         return 0, 4 * cells
@@ -202,7 +202,7 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
             rb["rho"] + rb["p"])
     if kernel == "compute_force":  # x of every candidate; fluid rows; wall frames near fluid
         fluid_rows = rb["v"] + rb["rho"] + rb["p"] + rb["m"]
-        # a wall's frame row, through its frame_id (gpu/state.py FRAME)
+        # a wall's frame row, through its frame_id (gpu/layout.py FRAME)
         wall_rows = rb["m"] + rb["frame_id"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
         if c["dim"] == 3:  # boundary_strength reads whether the wall is curved, and t2
             wall_rows += rb["curved"] + rb["tangent2"]

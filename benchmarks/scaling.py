@@ -143,7 +143,7 @@ def time_size(target: float, dim: int, backend: str, precision: str | None,
            "precision": sim.backend.precision, "setup_s": setup}
     if backend == "gpu":
         row["device_bytes_per_particle"] = (device_bytes_in_use() - before) / n
-        row["gather"] = sim.backend.gather  # gpu/state.py gather_mode
+        row["gather"] = sim.backend.gather  # gpu/layout.py gather_mode
     row.update(time_steps(sim, min_time=min_time))
     row["ns_per_particle_step"] = 1e9 * row["seconds_per_step"] / n
     del sim

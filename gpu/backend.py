@@ -22,15 +22,10 @@ from . import body as body_module
 from . import density as density_module
 from . import force as force_module
 from . import table as table_module
+from .layout import boundary_rows, check_device_memory, gather_mode, particle_fields
 from .modules import StageKernels, scene_config
 from .physics import as_device_bytes, pack_grid, pack_physics
-from .state import (
-    DeviceParticles,
-    boundary_rows,
-    check_device_memory,
-    gather_mode,
-    particle_fields,
-)
+from .state import DeviceParticles
 
 PRECISIONS = {"float32": np.float32, "float64": np.float64}
 NO_FAULT_KEY = np.iinfo(np.uint64).max

@@ -211,7 +211,7 @@ extern "C" __global__ void place_body_particles(
     if (j >= n_members) return;
     const int b = member_body[j];
     const int k = sorted_index[members[j]];
-    const int f = frame_id[k];  // its row in the frame table (gpu/state.py FRAME)
+    const int f = frame_id[k];  // its row in the frame table (gpu/layout.py FRAME)
     const double* rot = &rotation[b * 9];
     double w_lab[3];
 #if DIM == 2

@@ -29,7 +29,7 @@ extern "C" __global__ void compute_density_rate(
     if (a >= n) return;
     if (kind[a] != FLUID || cell_of[a] < 0) {
         // No sums here, but the row is written all the same: drho, n_fluid_neighbours and
-        // shift have one buffer that build_table does not gather (gpu/state.py RECOMPUTED),
+        // shift have one buffer that build_table does not gather (gpu/layout.py RECOMPUTED),
         // so until now this row held another particle's values.
 #if !SUMMATION
         drho[a] = R(0.0);

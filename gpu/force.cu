@@ -8,7 +8,7 @@
 //   Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2) if v_ab . r_ab < 0
 // Body particle k: the reaction of the fluid in `acc`, walls and other bodies in `contact_acc`.
 // The surface frames (normal, tangents, spacing, curved) are rows of the frame table, one per
-// wall or body particle, found through frame_id (gpu/state.py FRAME).
+// wall or body particle, found through frame_id (gpu/layout.py FRAME).
 // Defines: USE_WALLS, USE_BODIES, USE_ARTIFICIAL_VISCOSITY, USE_LAMINAR_VISCOSITY,
 // USE_GRAVITY; a scene without walls or bodies carries no boundary code at all.
 // ONE_PASS (integrator 'verlet-dualsphysics'): the same pass also sums the continuity rate
@@ -206,7 +206,7 @@ extern "C" __global__ void compute_force(
     visc_max[a] = visc_a;
 #if ONE_PASS
     // every row, zero where the particle has no fluid neighbour sum (walls, bodies, dropped
-    // particles): drho and n_fluid_neighbours have one buffer, not gathered (gpu/state.py)
+    // particles): drho and n_fluid_neighbours have one buffer, not gathered (gpu/layout.py)
     drho[a] = rate;
     n_fluid_neighbours[a] = count;
 #endif

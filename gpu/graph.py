@@ -8,9 +8,10 @@ issued the next, and the step costs the host's ~0.3 ms whatever the size. CUDA g
 What makes a replay equal to the eager steps it was captured from:
 - the driver's own step is what is captured (`Simulation.step`, twice), so the graph runs
   the same kernels with the same arguments in the same order;
-- two steps, because each sort gathers the state into the other buffer of each pair
-  (gpu/state.py): after two steps every gathered array is back in the buffer it started
-  in (the recomputed arrays have one buffer and never move);
+- two steps, because each 'double' sort gathers the state into the other buffer of each
+  pair (gpu/state.py): after two steps every gathered array is back in the buffer it
+  started in (the recomputed arrays, and every array of a 'scratch' gather, have one
+  buffer and never move);
 - the step's loop-carried handles (the clock, dt) are new device scalars after each step;
   the capture ends by copying them into the buffers the first step read, so every replay
   reads the previous replay's results;

@@ -182,7 +182,7 @@ __device__ __forceinline__ REAL monaghan_phi(REAL q) {
 // Gamma(y) chi(x) for a particle at r_ak = r_a - r_k from boundary particle k [m/s^2]:
 // Gamma = beta / y Phi(y/h) with y = r_ak . n_k, chi the tangential hat of the lattice
 // spacing (product of the two hats on a flat 3D lattice). Zero for y <= 0 or y >= 2h.
-// k is the particle's row in the frame table (frame_id of its sorted row, gpu/state.py):
+// k is the particle's row in the frame table (frame_id of its sorted row, gpu/layout.py):
 // normal, tangent1, tangent2, spacing and curved hold one row per wall or body particle.
 __device__ __forceinline__ REAL boundary_strength(
     const REAL rak[DIM], int k, const REAL* __restrict__ normal,

@@ -1,4 +1,4 @@
-"""The GPU state's layout and its memory estimate (gpu/state.py), on the CPU: which arrays
+"""The GPU state's layout and its memory estimate (gpu/layout.py), on the CPU: which arrays
 follow the sort, which live in the boundary frame table, how the scratch gather packs its
 groups, and how many bytes a particle costs by the estimate."""
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from twinsph.geometry import build_particles
-from twinsph.gpu.state import (
+from twinsph.gpu.layout import (
     BYTES_PER_CELL,
     FRAME,
     GATHERED,
@@ -127,7 +127,7 @@ def test_scratch_groups_hold_every_gathered_array_once_within_the_scratch(dim, i
 
 
 def test_gather_mode_follows_the_scene_size_and_the_environment(monkeypatch):
-    from twinsph.gpu.state import SCRATCH_FROM
+    from twinsph.gpu.layout import SCRATCH_FROM
 
     monkeypatch.delenv("TWINSPH_GATHER", raising=False)
     assert gather_mode(SCRATCH_FROM - 1) == "double"

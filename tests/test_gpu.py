@@ -369,10 +369,10 @@ GATHER_RUNS = [  # (case, dim, settings, CUDA graphs): every kind of gathered ar
                          ids=["2d", "3d", "2d-pc-summation", "3d-one-pass", "2d-graphs"])
 def test_scratch_gather_gives_the_bits_of_the_double_buffered_gather(monkeypatch, name, dim,
                                                                      settings, graphs):
-    """Gathering through one scratch buffer (gpu/state.py, 'scratch') instead of into a
+    """Gathering through one scratch buffer (gpu/layout.py, 'scratch') instead of into a
     second buffer of every array moves the same bytes to the same rows: runs agree to the
     bit, storage order and rates included, and the scratch layout holds fewer bytes."""
-    from twinsph.gpu.state import bytes_per_particle
+    from twinsph.gpu.layout import bytes_per_particle
 
     monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
     runs = {}
