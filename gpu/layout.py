@@ -31,6 +31,7 @@ Shapes: N particles, d = dim; REAL is float32 or float64.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,7 +46,7 @@ SORT_BYTES_PER_PARTICLE = 8 + 8 + 4
 BYTES_PER_CELL = 8
 
 
-GATHERED = "gathered"  # follows each sort: two buffers, gathered in build_table
+GATHERED = "gathered"  # follows each sort: gathered in build_table (see gather_mode)
 RECOMPUTED = "recomputed"  # rewritten for every particle after each sort: one buffer
 FRAME = "frame"  # one row per boundary particle, never gathered, through frame_id
 
@@ -59,8 +60,6 @@ SCRATCH_ALIGN = 256
 
 def gather_mode(n: int) -> str:
     """'double' or 'scratch' for a scene of n particles (TWINSPH_GATHER, default 'auto')."""
-    import os
-
     mode = os.environ.get("TWINSPH_GATHER", "auto")
     if mode not in GATHER_MODES:
         raise ValueError(f"TWINSPH_GATHER={mode!r} is not valid: expected one of {GATHER_MODES}")

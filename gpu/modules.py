@@ -108,7 +108,7 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "VERLET_DUALSPHYSICS": int(plan.one_pass),
         "ONE_PASS": int(plan.one_pass),
         "DELTA_LAGGED": int(plan.one_pass and continuity and params.delta > 0
-                            and getattr(params, "delta_lagged", False)),
+                            and params.delta_lagged),
     }
     return SceneConfig(precision, tuple(sorted(defines.items())))
 

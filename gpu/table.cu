@@ -27,9 +27,10 @@ __device__ __forceinline__ int cell_hash_of(const REAL* __restrict__ x, int i, c
 // above c_y's above c_z's at each level (TWINSPH_CELL_ORDER=morton). Why it was tried: in
 // 3D the 27 cells around a cell lie in 9 runs of the row-major order, a row and a plane of
 // cells apart; along a Z-order curve cells that are near in space are mostly near in
-// memory. On an H100 it was 2-5% slower (benchmarks/NOTES.md). Only the storage order changes: cell_of stays
-// the row-major hash (the neighbour loops look cells up by it) and within a cell the order
-// is still by original index, so every particle's sums add the same terms in the same order.
+// memory. On an H100 it was 2-5% slower (benchmarks/NOTES.md). Only the storage order
+// changes: cell_of stays the row-major hash (the neighbour loops look cells up by it) and
+// within a cell the order is still by original index, so every particle's sums add the same
+// terms in the same order.
 __device__ __forceinline__ long long cell_order_of(int hash, const Grid& G) {
     if (G.morton_bits == 0) return (long long)hash;
     int coord[3];

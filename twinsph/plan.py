@@ -68,7 +68,7 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
                                  f"delta={params.delta})")
         else:
             density_terms.append(f"delta-SPH (Molteni & Colagrossi 2009, delta={params.delta})")
-        if getattr(params, "delta_lagged", False):
+        if params.delta_lagged:
             density_terms.append("its diffusion from the previous step's densities (delta_lagged)")
     density_terms.append("Tait pressure")
     if params.shifting:
