@@ -7,10 +7,11 @@ ascending original index, the order of the reference's linked lists, and every p
 its terms in the reference's order), a gather of the state into that order (the keys alone
 are sorted: each one names its particle, and sorted_index says where that particle is
 stored), and each cell's [start, end) in the sorted arrays, with each sorted row's cell_of
-recomputed from its position there. The cells are sorted in row-major order; TWINSPH_CELL_ORDER=morton sorts
-them along a Z-order curve instead (table.cu `cell_order_of`; the hash that the neighbour
-loops look cells up by stays row-major). Measured on an H100 (benchmarks/NOTES.md,
-session 6) the Z-order was 2-5% slower in 3D, so it is not the default.
+recomputed from its position there. The cells are sorted in row-major order;
+TWINSPH_CELL_ORDER=morton sorts them along a Z-order curve instead (table.cu
+`cell_order_of`; the hash that the neighbour loops look cells up by stays row-major).
+Measured on an H100 (benchmarks/NOTES.md, session 6) the Z-order was 2-5% slower in 3D, so
+it is not the default.
 """
 
 from __future__ import annotations
