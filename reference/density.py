@@ -6,7 +6,7 @@ Only fluid particles carry SPH density; walls and bodies act through the repulsi
 import numpy as np
 from numba import njit, prange
 
-from ..particles import FLUID
+from ..particles import FLUID, WALL
 from .kernels import gradient_factor, kernel_w
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
@@ -103,6 +103,11 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                                 vdotr += (v[a, k] - v[b, k]) * rab[k]
                             rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
                                                        rho[a], rho[b], rab, phys)
+                elif b != a and kind[b] == WALL and phys.dbc:
+                    # a dynamic boundary particle: in the continuity sum as a particle at
+                    # rest (no diffusion with it, not a fluid neighbour)
+                    rate += wall_continuity_term(x, v, m, a, b, periodic, box_length, rab,
+                                                 support2, phys)
                 b = next_in_cell[b]
         n_fluid_neighbours[a] = count
         if phys.use_shifting:
@@ -115,11 +120,52 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
 
 
 @njit(cache=True)
+def wall_continuity_term(x, v, m, a, b, periodic, box_length, rab, support2, phys):
+    """m_b v_ab . grad_a W_ab of a pair with one dynamic boundary particle (0 beyond the
+    support): the continuity equation's term alone, as DualSPHysics sums it for DBC."""
+    r2 = pair_vector(x, a, b, periodic, box_length, rab)
+    if r2 >= support2:
+        return 0.0
+    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.alpha_d, phys.h)
+    vdotr = 0.0
+    for k in range(x.shape[1]):
+        vdotr += (v[a, k] - v[b, k]) * rab[k]
+    return m[b] * vdotr * f
+
+
+@njit(cache=True)
+def wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho, first,
+                       last):
+    """The continuity rate of the dynamic boundary particles among first..last-1 (Crespo et
+    al. 2007): drho_a/dt = sum over fluid b of m_b v_ab . grad_a W_ab. A wall's density
+    rises as fluid presses towards it, and its Tait pressure pushes the fluid back."""
+    dim = x.shape[1]
+    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
+    rab = np.empty(dim)
+    support2 = phys.support * phys.support
+    for a in range(first, last):
+        if kind[a] != WALL or cell_of[a] < 0:
+            continue
+        rate = 0.0
+        n_near = neighbour_cells(cell_of[a], grid, cells)
+        for c in range(n_near):
+            b = head[cells[c]]
+            while b >= 0:
+                if kind[b] == FLUID:
+                    rate += wall_continuity_term(x, v, m, a, b, grid.periodic,
+                                                 grid.box_length, rab, support2, phys)
+                b = next_in_cell[b]
+        drho[a] = rate
+
+
+@njit(cache=True)
 def compute_density_pressure(
     x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, density_step, drho, p,
     n_fluid_neighbours, shift, blocks,
 ):
-    """Density and pressure of every fluid particle.
+    """Density and pressure of every fluid particle (and, with phys.dbc, of every dynamic
+    boundary particle: its continuity rate from the fluid around it, its density, kept at
+    rho0 or above, and its Tait pressure).
 
     Inputs: x, v (N, d); rho, m (N,); kind (N,); the table (grid, head, next_in_cell,
     cell_of); phys; density_step [s], the part of the step the new continuity rate still
@@ -142,7 +188,16 @@ def compute_density_pressure(
     for block in prange(blocks.shape[0] - 1):
         density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
                       rho_new, n_fluid_neighbours, shift, blocks[block], blocks[block + 1])
+        if phys.dbc:
+            wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
+                               blocks[block], blocks[block + 1])
     for a in prange(n):
+        if phys.dbc and kind[a] == WALL and cell_of[a] >= 0:
+            # no lower than rho0: a wall that pulled on the fluid would suck it in
+            # (DualSPHysics bounds its boundary densities the same way)
+            if density_step != 0.0:
+                rho[a] = max(rho[a] + density_step * drho[a], phys.rho0)
+            p[a] = tait_pressure(rho[a], phys)
         if kind[a] == FLUID and cell_of[a] >= 0:
             if phys.summation:
                 rho[a] = rho_new[a]

@@ -62,7 +62,9 @@ def force_sums(
                     b = next_in_cell[b]
                     continue
                 kb = kind[b]
-                if is_fluid and kb == FLUID:
+                # with phys.dbc a wall particle is a pressure neighbour like a fluid one,
+                # at rest, with its own density and pressure (Crespo et al. 2007)
+                if is_fluid and (kb == FLUID or (kb == WALL and phys.dbc)):
                     r = np.sqrt(r2)
                     f = gradient_factor(phys.kernel_id, r, phys.alpha_d, h)
                     vdotr = 0.0

@@ -43,6 +43,7 @@ class Physics(NamedTuple):
     hydrostatic_delta: bool  # delta_method 'fourtakas': the diffusion less its hydrostatic part
     one_pass: bool  # integrator 'verlet-dualsphysics': the force pass also sums the density rate
     delta_lagged: bool  # one_pass: the diffusion from rho^{n-1} (rho_start), not rho^n
+    dbc: bool  # boundary 'dbc': walls carry a density and a pressure (Crespo et al. 2007)
 
 
 def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physics:
@@ -81,4 +82,5 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         one_pass=params.integrator == "verlet-dualsphysics",
         delta_lagged=(params.delta_lagged and params.integrator == "verlet-dualsphysics"
                       and params.density_method == "continuity" and params.delta > 0),
+        dbc=params.boundary == "dbc" and has_walls,
     )

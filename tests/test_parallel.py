@@ -38,6 +38,8 @@ SCENES = [
     ("dam-break-body", {"dx": 0.146 / 8}, 40),
     # periodic axes, laminar viscosity, particle shifting
     ("taylor-green", {"dx": 0.1}, 20),
+    # dynamic boundary particles: the walls' own density rates and pressures
+    ("dam-break", {"dx": 0.146 / 8, "boundary": "dbc"}, 40),
 ]
 
 

@@ -81,6 +81,7 @@ class Simulation:
     def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None):
         self.scene = scene
         params = scene.resolve()
+        resolve_backend(backend, params)  # refuses a backend that cannot run it, before work
         particles, bodies = build_particles(scene, params)
         domain = default_domain(particles, params)
         _validate_layout(particles, params, domain)
@@ -100,7 +101,7 @@ class Simulation:
         self.params = params
         self.domain = domain
         self.plan = make_plan(params, particles)
-        self.backend_name, self.backend_reason = resolve_backend(backend)
+        self.backend_name, self.backend_reason = resolve_backend(backend, params)
         self.backend = make_backend(self.backend_name, particles, bodies, params, self.plan,
                                     domain, precision)
         self.particle_counts = {

@@ -12,6 +12,10 @@ Spacing choices (SI units):
   both keep their edge row, each with its own normal, so the tangential weights of one face
   sum to one right up to the edge. A wall particle carries the mass of a fluid particle,
   rho0 dx^d (it enters only through the factor m_k / (m_a + m_k) of Monaghan 2005);
+- walls with boundary='dbc' (dynamic boundary particles, Crespo et al. 2007): the fluid's
+  own lattice continued ceil(2h/dx) spacings beyond the floor and the side walls (a full
+  kernel support), up to the tank's top, mass rho0 dx^d, starting at the density of the
+  still water above them (none above: rho0), so that a tank at rest starts in balance;
 - bodies: they displace fluid boxes (no fluid particle inside a body or within dx of its
   surface); surface particles at spacing <= dx (circle: 2 pi r / ceil(2 pi r / dx); sphere: a
   Fibonacci lattice of ceil(4 pi r^2 / dx^2) points; rectangle and box: a lattice per face as
@@ -187,6 +191,33 @@ def tait_pressure(params: Parameters, rho: np.ndarray) -> np.ndarray:
     return params.B * ((rho / params.rho0) ** params.gamma - 1.0) + params.p_background
 
 
+def tank_layers(lo, hi, dx: float, layers: int) -> np.ndarray:
+    """Dynamic boundary particles of the open-top tank [lo, hi]: the lattice lo + (i + 1/2)
+    dx continued `layers` spacings beyond its floor and side walls, up to its top."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    outer_lo, outer_hi = lo - layers * dx, hi + layers * dx
+    outer_hi[1] = hi[1]  # open top
+    x = lattice_points(outer_lo, outer_hi, dx)
+    inside = np.all((x > lo) & (x < hi), axis=1)
+    return x[~inside]
+
+
+def wall_densities(params: Parameters, x: np.ndarray, fluid_boxes, reach: float) -> np.ndarray:
+    """Densities of wall particles at x: that of still water at the depth below the top of
+    each hydrostatic fluid box over them (horizontally within `reach`, the walls' depth),
+    the deepest such; rho0 where none is."""
+    depth = np.zeros(len(x))
+    for box in fluid_boxes:
+        if not box.hydrostatic:
+            continue
+        over = np.ones(len(x), bool)
+        for k in range(x.shape[1]):
+            if k != 1:
+                over &= (x[:, k] >= box.lo[k] - reach) & (x[:, k] <= box.hi[k] + reach)
+        depth = np.where(over, np.maximum(depth, box.hi[1] - x[:, 1]), depth)
+    return hydrostatic_density(params, np.clip(depth, 0.0, None))
+
+
 def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies]:
     """All particles of the scene in one set, fluid first, then walls, then bodies."""
     dim, dx = scene.dim, scene.dx
@@ -225,6 +256,12 @@ def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies
         add(part.x, part.v, np.full(len(part.x), params.rho0), m_fluid, FLUID, -1,
             no_frame(len(part.x)))
     for tank in scene.tanks:
+        if params.boundary == "dbc":
+            layers = math.ceil(params.support / dx - 1e-9)
+            x = tank_layers(tank.lo, tank.hi, dx, layers)
+            rho = wall_densities(params, x, scene.fluid_boxes, layers * dx)
+            add(x, np.zeros((len(x), dim)), rho, m_fluid, WALL, -1, no_frame(len(x)))
+            continue
         lo, hi = np.asarray(tank.lo) - dx, np.asarray(tank.hi) + dx
         hi[1] = tank.hi[1]  # the open top stays where it was asked for
         walls = box_faces(lo, hi, dx, inward=True, open_top=True)

@@ -70,6 +70,10 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
             density_terms.append(f"delta-SPH (Molteni & Colagrossi 2009, delta={params.delta})")
         if params.delta_lagged:
             density_terms.append("its diffusion from the previous step's densities (delta_lagged)")
+    dbc = has_walls and params.boundary == "dbc"
+    if dbc:
+        density_terms.append("dynamic boundary particles' densities by continuity "
+                             "(Crespo et al. 2007), no lower than rho0")
     density_terms.append("Tait pressure")
     if params.shifting:
         density_terms.append("particle shifting vector (Sun et al. 2017)")
@@ -78,7 +82,9 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         force_terms.append(f"artificial viscosity (Monaghan 1992, alpha={params.alpha})")
     if params.nu > 0:
         force_terms.append(f"laminar viscosity (Morris et al. 1997, nu={params.nu})")
-    if has_walls:
+    if dbc:
+        force_terms.append("dynamic boundary particles' pressure (Crespo et al. 2007)")
+    elif has_walls:
         force_terms.append("wall repulsion (Monaghan 2005)")
     if has_bodies:
         force_terms.append("body repulsion and reaction (Monaghan 2005)")

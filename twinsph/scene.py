@@ -24,6 +24,8 @@ INTEGRATORS = ("verlet", "predictor-corrector", "verlet-dualsphysics")
 #: (and at the first), as DualSPHysics does (its VerletSteps, default 40).
 VERLET_EULER_EVERY = 40
 ON_LEAVE = ("stop", "drop")
+#: Wall models: Monaghan (2005) repulsive particles, or dynamic boundary particles (DBC).
+BOUNDARIES = ("repulsive", "dbc")
 BODY_SHAPES = {2: ("circle", "rectangle"), 3: ("sphere", "box")}
 
 #: Default h/dx per kernel (issue 2): Wendland C2 1.5, cubic spline 1.3.
@@ -58,6 +60,11 @@ PARAMETER_DOCS: dict[str, str] = {
     "periodic": "periodic axes, e.g. (0, 1); default none (needs domain bounds on those axes)",
     "domain": "domain bounds (lo, hi) [m]; default the particles' bounding box with a margin",
     "on_leave": "what happens to a particle leaving the domain: 'stop' (default) or 'drop'",
+    "boundary": "the tank walls: 'repulsive' (one layer of Monaghan 2005 repulsive particles, "
+    "default) or 'dbc' (dynamic boundary particles, Crespo et al. 2007, as in DualSPHysics: "
+    "layers of wall particles, as deep as the kernel's support, that carry a density by the "
+    "continuity equation and a pressure into the fluid's momentum equation; velocity Verlet, "
+    "continuity density, no bodies, the reference and parallel backends for now)",
     "density_band": "largest allowed |rho/rho0 - 1| before the run stops; default 0.5",
     "shifting": "particle shifting of Sun et al. (2017) for flows without a free surface: "
     "dr = -CFL Ma (2h)^2 sum_b V_b [1 + 0.2 (W_ab/W(dx))^4] grad W_ab, Ma = u_ref/c0; "
@@ -219,6 +226,8 @@ class Scene:
             return _choice(name, value, DELTA_METHODS)
         if name == "integrator":
             return _choice(name, value, INTEGRATORS)
+        if name == "boundary":
+            return _choice(name, value, BOUNDARIES)
         if name == "on_leave":
             return _choice(name, value, ON_LEAVE)
         if name == "gravity":
@@ -368,6 +377,19 @@ class Scene:
             if self.bodies:
                 raise _fail("integrator", integrator,
                             "a scene with bodies needs 'verlet' or 'predictor-corrector'")
+        if p.get("boundary") == "dbc":
+            # the first version: the stages of velocity Verlet with continuity density
+            # (reference/density.py, reference/force.py); no body-wall contact through
+            # dynamic boundary particles yet
+            if integrator != "verlet":
+                raise _fail("integrator", integrator, "boundary='dbc' needs 'verlet' for now")
+            if p.get("density_method", "continuity") != "continuity":
+                raise _fail("density_method", p["density_method"],
+                            "boundary='dbc' needs 'continuity'")
+            if self.bodies:
+                raise _fail("boundary", "dbc",
+                            "a scene with bodies needs boundary='repulsive' (no body-wall "
+                            "contact through dynamic boundary particles yet)")
         if p.get("delta_lagged") and integrator != "verlet-dualsphysics":
             raise _fail("delta_lagged", True,
                         f"integrator {integrator!r} has no previous step's densities: "
@@ -396,6 +418,7 @@ class Scene:
             delta=p.get("delta", 0.1),
             delta_method=p.get("delta_method", "molteni"),
             delta_lagged=p.get("delta_lagged", False),
+            boundary=p.get("boundary", "repulsive"),
             integrator=integrator,
             gravity=tuple(gravity),
             cfl=p.get("cfl", 0.2),
@@ -448,6 +471,7 @@ class Parameters:
     derived: dict[str, str]
     delta_method: str = "molteni"  # after `derived`: checkpoints written without it still load
     delta_lagged: bool = False  # the same
+    boundary: str = "repulsive"  # the same
 
     def damping_rate(self, t: float) -> float:
         """Settling damping rate zeta(t) = 10/T (1 - t/T) for t < T = damping_time [1/s]."""

@@ -1,0 +1,120 @@
+"""boundary='dbc': dynamic boundary particles (Crespo et al. 2007, as in DualSPHysics) on the
+reference: the walls' lattice and starting densities, what the first version refuses, the
+walls' densities in a run, and the hydrostatic tank that the repulsive walls cannot hold
+still (tests/test_physics.py, the xfail beside it)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import twinsph
+from twinsph import cases
+from twinsph.geometry import build_particles, hydrostatic_density
+from twinsph.particles import FLUID, WALL
+
+G = 9.81
+
+
+def _tank(dx=0.02, **params):
+    scene = cases.get("hydrostatic", dim=2, water_depth=0.5, dx=dx, boundary="dbc", **params)
+    resolved = scene.resolve()
+    particles, _ = build_particles(scene, resolved)
+    return scene, resolved, particles
+
+
+def test_walls_continue_the_fluid_lattice_a_support_deep_at_the_water_s_density():
+    scene, params, particles = _tank()
+    dx = params.dx
+    fluid, wall = particles.x[particles.kind == FLUID], particles.x[particles.kind == WALL]
+    # on the fluid's own lattice: lo + (i + 1/2) dx on every axis
+    offsets = (wall - np.asarray(scene.tanks[0].lo)) / dx - 0.5
+    assert np.allclose(offsets, np.round(offsets), atol=1e-9)
+    layers = math.ceil(params.support / dx - 1e-9)
+    assert layers == 3  # h = 1.5 dx: the support is 3 dx
+    assert np.isclose(wall[:, 1].min(), scene.tanks[0].lo[1] - (layers - 0.5) * dx)
+    # the nearest wall particle of every fluid particle is at least dx away
+    gaps = np.min(np.linalg.norm(fluid[:, None, :] - wall[None, :, :], axis=2), axis=1)
+    assert gaps.min() >= dx * (1 - 1e-9)
+    # no surface frames: dynamic boundary particles push by their pressure
+    assert not np.any(particles.normal[particles.kind == WALL])
+    # the density of still water at each wall particle's depth below the surface
+    top = scene.fluid_boxes[0].hi[1]
+    rho = particles.rho[particles.kind == WALL]
+    expected = hydrostatic_density(params, np.clip(top - wall[:, 1], 0.0, None))
+    assert np.allclose(rho, expected, rtol=1e-12)
+    assert rho.min() == params.rho0 and rho.max() > params.rho0
+
+
+@pytest.mark.parametrize("field,value,case", [
+    ("integrator", "predictor-corrector", "dam-break"),
+    ("integrator", "verlet-dualsphysics", "dam-break"),
+    ("density_method", "summation", "dam-break"),
+    ("boundary", "dbc", "dam-break-body"),  # bodies
+])
+def test_what_the_first_version_cannot_run_is_refused_naming_the_field(field, value, case):
+    params = {"boundary": "dbc", field: value}
+    with pytest.raises(ValueError, match=field) as raised:
+        twinsph.Simulation(cases.get(case, 2, **params), backend="reference")
+    assert str(value) in str(raised.value)
+
+
+def test_the_gpu_backend_is_refused_and_auto_runs_the_reference():
+    scene = cases.get("dam-break", 2, dx=0.146 / 8, boundary="dbc")
+    with pytest.raises(ValueError, match="boundary='dbc'.*backend='gpu'"):
+        twinsph.Simulation(scene, backend="gpu")
+    sim = twinsph.Simulation(scene, backend="auto")
+    assert sim.backend_name == "reference" and "dbc" in sim.backend_reason
+    assert any("dynamic boundary" in t for t in sim.plan.terms["compute_force"])
+    assert not any("repulsion" in t for t in sim.plan.terms["compute_force"])
+
+
+def test_dam_break_walls_hold_the_fluid_with_their_pressure():
+    """The column falls on the floor and runs into the far wall: the walls' densities rise
+    where the water presses (never below rho0) and no fluid particle gets into a wall."""
+    scene = cases.get("dam-break", 2, dx=0.146 / 10, boundary="dbc")
+    sim = twinsph.Simulation(scene, backend="reference")
+    start = sim.backend.state()[0]
+    walls = start.kind == WALL
+    sim.run(0.6, progress=False)
+    end = sim.backend.state()[0]
+    assert sim.backend.lost == 0
+    assert end.rho[walls].min() >= sim.params.rho0
+    # the far wall, hit by the front, is denser than it started
+    far = walls & (start.x[:, 0] > scene.tanks[0].hi[0])
+    assert end.rho[far].max() > start.rho[far].max()
+    assert np.array_equal(end.x[walls], start.x[walls])  # walls do not move
+    lo, hi = np.asarray(scene.tanks[0].lo), np.asarray(scene.tanks[0].hi)
+    fluid = end.x[end.kind == FLUID]
+    assert fluid[:, 0].min() > lo[0] and fluid[:, 0].max() < hi[0]
+    assert fluid[:, 1].min() > lo[1]
+
+
+def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostatic():
+    """Issue 2's tank (H = 0.5 m, dx = H/25, 2 s), which the repulsive walls cannot hold
+    still (tests/test_physics.py): with dynamic boundary particles and the diffusion less
+    its hydrostatic part, the pressure averaged in layers more than 3h from the side walls
+    is within 5% of rho0 g H of rho0 g (H - y), no particle is lost, and the largest speed
+    is below 2% of sqrt(g H) (measured: 1.2% and 0.007, benchmarks/NOTES.md)."""
+    depth = 0.5
+    params = {"water_depth": depth, "dx": depth / 25, "boundary": "dbc",
+              "delta_method": "fourtakas"}
+    scene = cases.get("hydrostatic", dim=2, **params)
+    p = cases.case_parameters("hydrostatic", dim=2, **params)
+    result = twinsph.simulate(scene, backend="reference", t_end=2.0, progress=False)
+    fluid = result.kind == FLUID
+    x, pressure = result.x[fluid], result.p[fluid]
+    h, dx = result.params.h, p["dx"]
+    inner = (x[:, 0] > 3 * h) & (x[:, 0] < p["tank_width"] - 3 * h)
+    errors = []
+    for layer in range(int(round(depth / dx))):
+        sel = inner & (x[:, 1] >= layer * dx) & (x[:, 1] < (layer + 1) * dx)
+        if sel.any():
+            y = x[sel, 1].mean()
+            errors.append(abs(pressure[sel].mean() - 1000 * G * (depth - y)) / (1000 * G * depth))
+    assert result.lost == 0
+    assert max(errors) <= 0.05, f"layer pressure error {max(errors):.3f}"
+    speed = np.linalg.norm(result.v[fluid], axis=1).max()
+    assert speed <= 0.02 * np.sqrt(G * depth), f"max speed {speed:.4f} m/s"
