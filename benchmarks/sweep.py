@@ -10,7 +10,9 @@ middle one) one option changed at a time: kernel (cubic spline, h/dx 1.3), h/dx 
 2.0 with Wendland), artificial viscosity alpha (0, 0.05, 0.1), delta-SPH off or in its
 hydrostatic-free form (delta_method 'fourtakas', Fourtakas et al. 2019), density by
 summation, the predictor-corrector and the one-pass 'verlet-dualsphysics' integrators (the
-latter only where the scene can run it: no bodies), CFL 0.1 and 0.4. Each run gives (wall
+latter only where the scene can run it: no bodies), CFL 0.1 and 0.4, dynamic boundary
+particles (boundary 'dbc', alone and with the hydrostatic-free diffusion; no bodies, the
+reference only so far). Each run gives (wall
 time, the case's main error); a run that stops on a fault is kept with its message and no
 error. Writes benchmarks/results/sweep-<case>-<backend>.{md,json} and docs/figures/pareto-<case>.png
 (error against wall time on log axes, the Pareto front joined), and states the recommended
@@ -38,6 +40,7 @@ from benchmarks.errors import pareto_front
 from benchmarks.plots import plot_pareto
 from benchmarks.runner import RunRecord, default_precision, run_validation
 from benchmarks.validation import parse_resolutions
+from twinsph.backends import resolve_backend
 from twinsph.output import git_commit
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -54,6 +57,9 @@ OPTIONS = {
     "integrator": [("predictor-corrector", {"integrator": "predictor-corrector"}),
                    ("verlet-dualsphysics", {"integrator": "verlet-dualsphysics"})],
     "cfl": [("CFL 0.1", {"cfl": 0.1}), ("CFL 0.4", {"cfl": 0.4})],
+    "boundary": [("dynamic boundary particles", {"boundary": "dbc"}),
+                 ("dynamic boundary particles, delta less its hydrostatic part",
+                  {"boundary": "dbc", "delta_method": "fourtakas"})],
 }
 WALL_ALLOWANCE = 1.5  # a recommended variant may cost this much more than the default
 
@@ -70,8 +76,9 @@ def plan(vcase, backend: str, resolutions, base: int, precisions, only) -> list[
         if option in vcase.sweep_skip or (only and option not in only):
             continue
         for label, overrides in variants:
-            try:  # a variant the scene cannot run (one-pass Verlet with a body) is left out
-                vcase.scene(base, overrides).resolve()
+            try:  # a variant the scene or backend cannot run (one-pass Verlet with a body,
+                # dynamic boundary particles on the GPU) is left out
+                resolve_backend(backend, vcase.scene(base, overrides).resolve())
             except ValueError as refused:
                 print(f"{option}: {label} left out for {vcase.name}: {refused}")
                 continue
