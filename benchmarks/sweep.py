@@ -11,8 +11,8 @@ middle one) one option changed at a time: kernel (cubic spline, h/dx 1.3), h/dx 
 hydrostatic-free form (delta_method 'fourtakas', Fourtakas et al. 2019), density by
 summation, the predictor-corrector and the one-pass 'verlet-dualsphysics' integrators (the
 latter only where the scene can run it: no bodies), CFL 0.1 and 0.4, dynamic boundary
-particles (boundary 'dbc', alone and with the hydrostatic-free diffusion; no bodies, the
-reference only so far). Each run gives (wall
+particles (boundary 'dbc': scenes with tank walls and no bodies, the reference only so
+far). Each run gives (wall
 time, the case's main error); a run that stops on a fault is kept with its message and no
 error. Writes benchmarks/results/sweep-<case>-<backend>.{md,json} and docs/figures/pareto-<case>.png
 (error against wall time on log axes, the Pareto front joined), and states the recommended
@@ -57,9 +57,7 @@ OPTIONS = {
     "integrator": [("predictor-corrector", {"integrator": "predictor-corrector"}),
                    ("verlet-dualsphysics", {"integrator": "verlet-dualsphysics"})],
     "cfl": [("CFL 0.1", {"cfl": 0.1}), ("CFL 0.4", {"cfl": 0.4})],
-    "boundary": [("dynamic boundary particles", {"boundary": "dbc"}),
-                 ("dynamic boundary particles, delta less its hydrostatic part",
-                  {"boundary": "dbc", "delta_method": "fourtakas"})],
+    "boundary": [("dynamic boundary particles", {"boundary": "dbc"})],
 }
 WALL_ALLOWANCE = 1.5  # a recommended variant may cost this much more than the default
 

@@ -53,6 +53,7 @@ def test_walls_continue_the_fluid_lattice_a_support_deep_at_the_water_s_density(
     ("integrator", "verlet-dualsphysics", "dam-break"),
     ("density_method", "summation", "dam-break"),
     ("boundary", "dbc", "dam-break-body"),  # bodies
+    ("boundary", "dbc", "taylor-green"),  # no tank walls to build
 ])
 def test_what_the_first_version_cannot_run_is_refused_naming_the_field(field, value, case):
     params = {"boundary": "dbc", field: value}

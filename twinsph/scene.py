@@ -378,6 +378,8 @@ class Scene:
                 raise _fail("integrator", integrator,
                             "a scene with bodies needs 'verlet' or 'predictor-corrector'")
         if p.get("boundary") == "dbc":
+            if not self.tanks:
+                raise _fail("boundary", "dbc", "the scene has no tank walls to build")
             # the first version: the stages of velocity Verlet with continuity density
             # (reference/density.py, reference/force.py); no body-wall contact through
             # dynamic boundary particles yet
