@@ -202,3 +202,21 @@ def test_boundary_potential_falls_at_the_rate_the_wall_pushes():
         assert -slope == pytest.approx(particles.m[a] * push, rel=1e-5), height
     particles.x[a] = [x0[0], floor_y + 2.01 * params.h]
     assert boundary_potential(particles, params) == 0.0
+
+
+def test_wall_models_runs_each_case_with_both_walls(tmp_path):
+    """benchmarks.wall_models at one coarse resolution: a row per case and wall model, each
+    with an error, and the dynamic boundary particles' run has more particles (its walls
+    are a support deep)."""
+    import json
+
+    from .wall_models import main
+
+    out = tmp_path / "walls.json"
+    assert main(["--cases", "dam-break-square", "--resolutions", "6", "--out", str(out)]) == 0
+    record = json.loads(out.read_text())
+    rows = {r["boundary"]: r for r in record["rows"]}
+    assert set(rows) == {"repulsive", "dbc"} and record["git_commit"]
+    for row in rows.values():
+        assert row["fault"] is None and 0 <= row["error"] < 1
+    assert rows["dbc"]["particles"] > rows["repulsive"]["particles"]

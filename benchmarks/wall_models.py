@@ -1,0 +1,63 @@
+"""The two wall models side by side: each validation case's main error and run time at several
+resolutions, with the repulsive walls (the default) and with dynamic boundary particles
+(boundary='dbc').
+
+    python -m benchmarks.wall_models [--cases dam-break dam-break-square]
+        [--resolutions 10 15 20] [--backend reference] [--out DIR_OR_FILE]
+
+Each case runs to its sweep's end time (benchmarks/validation_cases.py `sweep_t_end`: the
+front data only for the dam breaks) at the case's settings, once per wall model, and the
+JSON record (benchmarks/record.py) holds one row per run: case, resolution, wall model,
+error, wall time, particles, and the fault if it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from benchmarks import validation_cases
+from benchmarks.record import run_record, write_record
+from benchmarks.runner import run_validation
+
+WALL_MODELS = {"repulsive": {}, "dbc": {"boundary": "dbc"}}
+
+
+def run(cases, resolutions, backend: str) -> list[dict]:
+    rows = []
+    for name in cases:
+        vcase = validation_cases.get(name)
+        t_end = vcase.sweep_t_end or vcase.t_end
+        for resolution in resolutions:
+            for model, overrides in WALL_MODELS.items():
+                record = run_validation(vcase, resolution, backend, None, overrides=overrides,
+                                        t_end=t_end)
+                error = (record.metrics.get(vcase.primary, math.nan) if record.fault is None
+                         else math.nan)
+                rows.append({"case": name, "resolution": resolution, "boundary": model,
+                             "error": error, "wall_time": record.wall_time,
+                             "particles": record.particles, "fault": record.fault})
+                print(f"{name:18s} {vcase.length_label}/dx={resolution:<4d} {model:9s} "
+                      f"error {error:.4f}, wall {record.wall_time:.2f} s, "
+                      f"{record.particles} particles", flush=True)
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", nargs="+", default=["dam-break", "dam-break-square"])
+    parser.add_argument("--resolutions", type=int, nargs="+", default=[10, 15, 20])
+    parser.add_argument("--backend", choices=("reference", "parallel"), default="reference",
+                        help="the backends that run boundary='dbc' so far")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    record = run_record("wall_models", with_card=False)
+    record["backend"] = args.backend
+    record["rows"] = run(args.cases, args.resolutions, args.backend)
+    path = write_record(record, args.out, "wall_models")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
