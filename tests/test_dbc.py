@@ -1,7 +1,7 @@
 """boundary='dbc': dynamic boundary particles (Crespo et al. 2007, as in DualSPHysics) on the
-reference: the walls' lattice and starting densities, what the first version refuses, the
-walls' densities in a run, and the hydrostatic tank that the repulsive walls cannot hold
-still (tests/test_physics.py, the xfail beside it)."""
+reference: the walls' lattice and starting densities, what the first version refuses, and
+the walls' densities in a run. The hydrostatic tank that they hold still and the repulsive
+walls cannot is in tests/test_physics.py, beside the xfail."""
 
 from __future__ import annotations
 
@@ -14,8 +14,6 @@ import twinsph
 from twinsph import cases
 from twinsph.geometry import build_particles, hydrostatic_density
 from twinsph.particles import FLUID, WALL
-
-G = 9.81
 
 
 def _tank(dx=0.02, **params):
@@ -91,31 +89,3 @@ def test_dam_break_walls_hold_the_fluid_with_their_pressure():
     fluid = end.x[end.kind == FLUID]
     assert fluid[:, 0].min() > lo[0] and fluid[:, 0].max() < hi[0]
     assert fluid[:, 1].min() > lo[1]
-
-
-def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostatic():
-    """Issue 2's tank (H = 0.5 m, dx = H/25, 2 s), which the repulsive walls cannot hold
-    still (tests/test_physics.py): with dynamic boundary particles and the diffusion less
-    its hydrostatic part, the pressure averaged in layers more than 3h from the side walls
-    is within 5% of rho0 g H of rho0 g (H - y), no particle is lost, and the largest speed
-    is below 2% of sqrt(g H) (measured: 1.2% and 0.007, benchmarks/NOTES.md)."""
-    depth = 0.5
-    params = {"water_depth": depth, "dx": depth / 25, "boundary": "dbc",
-              "delta_method": "fourtakas"}
-    scene = cases.get("hydrostatic", dim=2, **params)
-    p = cases.case_parameters("hydrostatic", dim=2, **params)
-    result = twinsph.simulate(scene, backend="reference", t_end=2.0, progress=False)
-    fluid = result.kind == FLUID
-    x, pressure = result.x[fluid], result.p[fluid]
-    h, dx = result.params.h, p["dx"]
-    inner = (x[:, 0] > 3 * h) & (x[:, 0] < p["tank_width"] - 3 * h)
-    errors = []
-    for layer in range(int(round(depth / dx))):
-        sel = inner & (x[:, 1] >= layer * dx) & (x[:, 1] < (layer + 1) * dx)
-        if sel.any():
-            y = x[sel, 1].mean()
-            errors.append(abs(pressure[sel].mean() - 1000 * G * (depth - y)) / (1000 * G * depth))
-    assert result.lost == 0
-    assert max(errors) <= 0.05, f"layer pressure error {max(errors):.3f}"
-    speed = np.linalg.norm(result.v[fluid], axis=1).max()
-    assert speed <= 0.02 * np.sqrt(G * depth), f"max speed {speed:.4f} m/s"

@@ -85,19 +85,14 @@ def test_taylor_green_decay_rate_within_10_percent():
     assert abs(rate / analytic - 1) <= 0.10, f"decay rate {rate:.4f}, analytic {analytic:.4f}"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "Monaghan (2005) repulsive walls with continuity density: the pressure gradient next to "
-    "a wall is cut by the kernel and the wall force is normal only, so the wall force carries "
-    "part of the weight of the layers within 2h of the floor (bottom layer pressure 8% of "
-    "rho0 g H low at 2 s; the layers above within 4.2%) and a circulation runs along the side "
-    "walls (max speed 0.089 sqrt(gH) at 2 s, decaying). Measured 2026-12-13."))
-def test_hydrostatic_tank_pressure_and_stillness():
-    """H = 0.5 m, dx = H/25, t = 2 s: pressure averaged in layers more than 3h from the side
-    walls within 5% of rho0 g H of rho0 g (H - y) at every depth; no particle lost; the
-    largest speed below 2% of sqrt(g H)."""
+def _hydrostatic_tank_at_2s(**scheme):
+    """Issue 2's tank, H = 0.5 m, dx = H/25, run 2 s on the reference: the pressure error of
+    each horizontal layer more than 3h from the side walls (over rho0 g H, against
+    rho0 g (H - y)), the particles lost and the largest speed over sqrt(g H)."""
     depth = 0.5
-    scene = cases.get("hydrostatic", dim=2, water_depth=depth, dx=depth / 25)
-    p = cases.case_parameters("hydrostatic", dim=2, water_depth=depth, dx=depth / 25)
+    params = {"water_depth": depth, "dx": depth / 25, **scheme}
+    scene = cases.get("hydrostatic", dim=2, **params)
+    p = cases.case_parameters("hydrostatic", dim=2, **params)
     result = twinsph.simulate(scene, backend="reference", t_end=2.0, progress=False)
     fluid = result.kind == 0
     x, pressure = result.x[fluid], result.p[fluid]
@@ -109,7 +104,33 @@ def test_hydrostatic_tank_pressure_and_stillness():
         if sel.any():
             y = x[sel, 1].mean()
             errors.append(abs(pressure[sel].mean() - 1000 * G * (depth - y)) / (1000 * G * depth))
-    assert result.lost == 0
-    assert max(errors) <= 0.05, f"layer pressure error {max(errors):.3f}"
     speed = np.linalg.norm(result.v[fluid], axis=1).max()
-    assert speed <= 0.02 * np.sqrt(G * depth), f"max speed {speed:.4f} m/s"
+    return errors, result.lost, speed / np.sqrt(G * depth)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Monaghan (2005) repulsive walls with continuity density: the pressure gradient next to "
+    "a wall is cut by the kernel and the wall force is normal only, so the wall force carries "
+    "part of the weight of the layers within 2h of the floor (bottom layer pressure 8% of "
+    "rho0 g H low at 2 s; the layers above within 4.2%) and a circulation runs along the side "
+    "walls (max speed 0.089 sqrt(gH) at 2 s, decaying). Measured 2026-12-13. The same test "
+    "passes with boundary='dbc' (below)."))
+def test_hydrostatic_tank_pressure_and_stillness():
+    """H = 0.5 m, dx = H/25, t = 2 s: pressure averaged in layers more than 3h from the side
+    walls within 5% of rho0 g H of rho0 g (H - y) at every depth; no particle lost; the
+    largest speed below 2% of sqrt(g H)."""
+    errors, lost, speed = _hydrostatic_tank_at_2s()
+    assert lost == 0
+    assert max(errors) <= 0.05, f"layer pressure error {max(errors):.3f}"
+    assert speed <= 0.02, f"max speed {speed:.4f} sqrt(gH)"
+
+
+def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostatic():
+    """The test above with dynamic boundary particles (boundary='dbc', Crespo et al. 2007)
+    and the diffusion less its hydrostatic part: walls that carry pressure and fill the
+    kernel hold the tank still (measured: layers within 1.2%, largest speed 0.007
+    sqrt(gH); benchmarks/NOTES.md)."""
+    errors, lost, speed = _hydrostatic_tank_at_2s(boundary="dbc", delta_method="fourtakas")
+    assert lost == 0
+    assert max(errors) <= 0.05, f"layer pressure error {max(errors):.3f}"
+    assert speed <= 0.02, f"max speed {speed:.4f} sqrt(gH)"
