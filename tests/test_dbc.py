@@ -16,15 +16,16 @@ from twinsph.geometry import build_particles, hydrostatic_density
 from twinsph.particles import FLUID, WALL
 
 
-def _tank(dx=0.02, **params):
-    scene = cases.get("hydrostatic", dim=2, water_depth=0.5, dx=dx, boundary="dbc", **params)
+def _tank(dim=2, dx=0.02, **params):
+    scene = cases.get("hydrostatic", dim=dim, water_depth=0.5, dx=dx, boundary="dbc", **params)
     resolved = scene.resolve()
     particles, _ = build_particles(scene, resolved)
     return scene, resolved, particles
 
 
-def test_walls_continue_the_fluid_lattice_a_support_deep_at_the_water_s_density():
-    scene, params, particles = _tank()
+@pytest.mark.parametrize("dim,dx", [(2, 0.02), (3, 0.1)])
+def test_walls_continue_the_fluid_lattice_a_support_deep_at_the_water_s_density(dim, dx):
+    scene, params, particles = _tank(dim, dx)
     dx = params.dx
     fluid, wall = particles.x[particles.kind == FLUID], particles.x[particles.kind == WALL]
     # on the fluid's own lattice: lo + (i + 1/2) dx on every axis
@@ -89,3 +90,21 @@ def test_dam_break_walls_hold_the_fluid_with_their_pressure():
     fluid = end.x[end.kind == FLUID]
     assert fluid[:, 0].min() > lo[0] and fluid[:, 0].max() < hi[0]
     assert fluid[:, 1].min() > lo[1]
+
+
+def test_3d_dam_break_runs_on_dynamic_boundary_particles():
+    """3D from the same code: 40 steps of a coarse 3D dam break, walls no lighter than rho0
+    and fixed, the fluid inside the tank, nothing lost."""
+    scene = cases.get("dam-break", 3, dx=0.146 / 5, boundary="dbc")
+    sim = twinsph.Simulation(scene, backend="reference")
+    start = sim.backend.state()[0]
+    sim.run(1e9, max_steps=40, progress=False)
+    end = sim.backend.state()[0]
+    walls = end.kind == WALL
+    assert sim.steps == 40 and sim.backend.lost == 0
+    assert end.rho[walls].min() >= sim.params.rho0
+    assert end.rho[walls].max() > sim.params.rho0
+    assert np.array_equal(end.x[walls], start.x[walls])
+    lo, hi = np.asarray(scene.tanks[0].lo), np.asarray(scene.tanks[0].hi)
+    fluid = end.x[end.kind == FLUID]
+    assert np.all(fluid > lo) and np.all(fluid[:, [0, 2]] < hi[[0, 2]])
