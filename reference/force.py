@@ -34,6 +34,7 @@ def force_sums(
     rab = np.empty(dim)
     rba = np.empty(dim)
     support2 = phys.support * phys.support
+    diffused = rho_previous if phys.delta_lagged else rho  # the densities delta-SPH diffuses
     periodic = grid.periodic
     box_length = grid.box_length
     h = phys.h
@@ -72,13 +73,8 @@ def force_sums(
                         vdotr += (v[a, k] - v[b, k]) * rab[k]
                     if phys.one_pass:
                         count += 1
-                        if phys.delta_lagged:
-                            rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
-                                                       rho_previous[a], rho_previous[b], rab,
-                                                       phys)
-                        else:
-                            rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
-                                                       rho[a], rho[b], rab, phys)
+                        rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
+                                                   diffused[a], diffused[b], rab, phys)
                     mu = h * vdotr / (r2 + phys.eta2)
                     if abs(mu) > visc_max[a]:
                         visc_max[a] = abs(mu)

@@ -81,11 +81,12 @@ class Simulation:
     def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None):
         self.scene = scene
         params = scene.resolve()
-        resolve_backend(backend, params)  # refuses a backend that cannot run it, before work
+        # before any work: a backend that cannot run the scene is refused here
+        resolved = resolve_backend(backend, params)
         particles, bodies = build_particles(scene, params)
         domain = default_domain(particles, params)
         _validate_layout(particles, params, domain)
-        self._setup(params, particles, bodies, domain, backend, precision)
+        self._setup(params, particles, bodies, domain, backend, precision, resolved)
         self.steps = 0
         self._step_graph = None  # set on the first _advance (False: the backend has none)
         self._first_backend_step, self._setup_time_steps = 0, 1  # for fault step numbers
@@ -97,11 +98,12 @@ class Simulation:
         self._read_clock()
         self._check()
 
-    def _setup(self, params, particles, bodies, domain, backend, precision) -> None:
+    def _setup(self, params, particles, bodies, domain, backend, precision,
+               resolved=None) -> None:
         self.params = params
         self.domain = domain
         self.plan = make_plan(params, particles)
-        self.backend_name, self.backend_reason = resolve_backend(backend, params)
+        self.backend_name, self.backend_reason = resolved or resolve_backend(backend, params)
         self.backend = make_backend(self.backend_name, particles, bodies, params, self.plan,
                                     domain, precision)
         self.particle_counts = {
