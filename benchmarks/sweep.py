@@ -11,8 +11,7 @@ middle one) one option changed at a time: kernel (cubic spline, h/dx 1.3), h/dx 
 hydrostatic-free form (delta_method 'fourtakas', Fourtakas et al. 2019), density by
 summation, the predictor-corrector and the one-pass 'verlet-dualsphysics' integrators (the
 latter only where the scene can run it: no bodies), CFL 0.1 and 0.4, dynamic boundary
-particles (boundary 'dbc': scenes with tank walls and no bodies, the reference only so
-far). Each run gives (wall
+particles (boundary 'dbc': scenes with tank walls and no bodies). Each run gives (wall
 time, the case's main error); a run that stops on a fault is kept with its message and no
 error. Writes benchmarks/results/sweep-<case>-<backend>.{md,json} and docs/figures/pareto-<case>.png
 (error against wall time on log axes, the Pareto front joined), and states the recommended
@@ -40,7 +39,6 @@ from benchmarks.errors import pareto_front
 from benchmarks.plots import plot_pareto
 from benchmarks.runner import RunRecord, default_precision, run_validation
 from benchmarks.validation import parse_resolutions
-from twinsph.backends import resolve_backend
 from twinsph.output import git_commit
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -74,9 +72,8 @@ def plan(vcase, backend: str, resolutions, base: int, precisions, only) -> list[
         if option in vcase.sweep_skip or (only and option not in only):
             continue
         for label, overrides in variants:
-            try:  # a variant the scene or backend cannot run (one-pass Verlet with a body,
-                # dynamic boundary particles on the GPU) is left out
-                resolve_backend(backend, vcase.scene(base, overrides).resolve())
+            try:  # a variant the scene cannot run (one-pass Verlet with a body) is left out
+                vcase.scene(base, overrides).resolve()
             except ValueError as refused:
                 print(f"{option}: {label} left out for {vcase.name}: {refused}")
                 continue

@@ -3,7 +3,7 @@ resolutions, with the repulsive walls (the default) and with dynamic boundary pa
 (boundary='dbc').
 
     python -m benchmarks.wall_models [--cases dam-break dam-break-square]
-        [--resolutions 10 15 20] [--backend reference] [--out DIR_OR_FILE]
+        [--resolutions 10 15 20] [--backend reference|parallel|gpu] [--out DIR_OR_FILE]
 
 Each case runs to its sweep's end time (benchmarks/validation_cases.py `sweep_t_end`: the
 front data only for the dam breaks) at the case's settings, once per wall model, and the
@@ -47,11 +47,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="+", default=["dam-break", "dam-break-square"])
     parser.add_argument("--resolutions", type=int, nargs="+", default=[10, 15, 20])
-    parser.add_argument("--backend", choices=("reference", "parallel"), default="reference",
-                        help="the backends that run boundary='dbc' so far")
+    parser.add_argument("--backend", choices=("reference", "parallel", "gpu"),
+                        default="reference",
+                        help="gpu: the case's default precision (float32)")
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
-    record = run_record("wall_models", with_card=False)
+    record = run_record("wall_models", with_card=args.backend == "gpu")
     record["backend"] = args.backend
     record["rows"] = run(args.cases, args.resolutions, args.backend)
     path = write_record(record, args.out, "wall_models")

@@ -68,7 +68,7 @@ class GpuBackend:
                 "the 2^31 a cell hash holds; use a smaller domain"
             )
         self.fields = particle_fields(
-            particles.dim, self.real, plan.has_walls or plan.has_bodies, plan.has_bodies,
+            particles.dim, self.real, plan.has_frames, plan.has_bodies,
             params.integrator, params.shifting, params.density_method == "summation")
         self.gather = gather_mode(particles.n)
         self.memory_needed = check_device_memory(

@@ -4,9 +4,57 @@
 // They are two launches because the continuity rate with delta-SPH reads the neighbours'
 // densities, which must all be those of before the update.
 // Defines: SUMMATION (density by summation, else continuity), USE_DELTA (delta-SPH),
-// DELTA_HYDROSTATIC (its hydrostatic part removed, delta_method 'fourtakas'), USE_SHIFTING (Sun et al. 2017 particle shift), and those of sph.cuh.
+// DELTA_HYDROSTATIC (its hydrostatic part removed, delta_method 'fourtakas'), USE_SHIFTING
+// (Sun et al. 2017 particle shift), USE_DBC (boundary 'dbc': wall particles carry a density
+// by continuity and a Tait pressure, Crespo et al. 2007), and those of sph.cuh.
 #include "sph.cuh"
 #include "continuity.cuh"
+
+#if USE_DBC
+// m_b v_ab . grad_a W_ab of a pair with one dynamic boundary particle (0 beyond the support):
+// the continuity equation's term alone, as DualSPHysics sums it for DBC
+// (reference/density.py wall_continuity_term). va: particle a's velocity.
+__device__ __forceinline__ REAL wall_continuity_term(
+    const REAL* __restrict__ x, const REAL va[DIM], const REAL* __restrict__ m, int a, int b,
+    const REAL* __restrict__ v, const Physics& P, REAL rab[DIM])
+{
+    REAL r2 = pair_vector(x, a, b, P, rab);
+    if (r2 >= P.support2) return R(0.0);
+    REAL f = gradient_factor(sqrt(r2), P.alpha_d, P.h);
+    REAL vdotr = R(0.0);
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+    return m[b] * vdotr * f;
+}
+
+// The continuity rate of dynamic boundary particle a (Crespo et al. 2007): drho_a/dt =
+// sum over fluid b of m_b v_ab . grad_a W_ab (reference/density.py wall_density_rates). A
+// wall's density rises as fluid presses towards it, and its Tait pressure pushes the fluid
+// back.
+__device__ REAL wall_density_rate(
+    const REAL* __restrict__ x, const REAL* __restrict__ v, const REAL* __restrict__ m,
+    const signed char* __restrict__ kind, const int* __restrict__ cell_of,
+    const int* __restrict__ cell_start, const int* __restrict__ cell_end, const Physics& P,
+    const Grid& G, int a)
+{
+    REAL va[DIM];
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
+    REAL rab[DIM];
+    REAL rate = R(0.0);
+    int centre[3];
+    cell_coords(cell_of[a], G, centre);
+    const bool rows = rows_are_runs(G);
+    for (int c = 0; c < neighbour_runs(rows); ++c) {
+        int start, end;
+        if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
+        for (int b = start; b < end; ++b) {
+            if (kind[b] == FLUID) rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
+        }
+    }
+    return rate;
+}
+#endif
 
 extern "C" __global__ void compute_density_rate(
     const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
@@ -27,6 +75,18 @@ extern "C" __global__ void compute_density_rate(
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
     if (a >= n) return;
+#if USE_DBC
+    if (kind[a] == WALL && cell_of[a] >= 0) {
+        drho[a] = wall_density_rate(x, v, m, kind, cell_of, cell_start, cell_end, *phys,
+                                    *grid, a);
+        n_fluid_neighbours[a] = 0;
+#if USE_SHIFTING
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) shift[a * DIM + k] = R(0.0);
+#endif
+        return;
+    }
+#endif
     if (kind[a] != FLUID || cell_of[a] < 0) {
         // No sums here, but the row is written all the same: drho, n_fluid_neighbours and
         // shift have one buffer that build_table does not gather (gpu/layout.py RECOMPUTED),
@@ -57,14 +117,20 @@ extern "C" __global__ void compute_density_rate(
     REAL rab[DIM];
     int centre[3];
     cell_coords(cell_of[a], G, centre);
-    for (int c = 0; c < NEIGHBOUR_CELLS; ++c) {
-        int cell = neighbour_cell(G, centre, c);
-        if (cell < 0) continue;
-        int start = cell_start[cell];
-        if (start < 0) continue;
-        int end = cell_end[cell];
+    const bool rows = rows_are_runs(G);
+    for (int c = 0; c < neighbour_runs(rows); ++c) {
+        int start, end;
+        if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
         for (int b = start; b < end; ++b) {
-            if (b == a || kind[b] != FLUID) continue;
+            if (b == a) continue;
+            if (kind[b] != FLUID) {
+#if USE_DBC
+                // a dynamic boundary particle: in the continuity sum as a particle at rest
+                // (no diffusion with it, not a fluid neighbour)
+                if (kind[b] == WALL) rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
+#endif
+                continue;
+            }
             REAL r2 = pair_vector(x, a, b, P, rab);
             if (r2 >= P.support2) continue;
             REAL r = sqrt(r2);
@@ -123,8 +189,19 @@ extern "C" __global__ void update_density_pressure(
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
-    if (a >= n || kind[a] != FLUID || cell_of[a] < 0) return;
+    if (a >= n || cell_of[a] < 0) return;
     const Physics P = *phys;
+#if USE_DBC
+    if (kind[a] == WALL) {
+        // no lower than rho0: a wall that pulled on the fluid would suck it in
+        // (DualSPHysics bounds its boundary densities the same way)
+        const double step = *density_step;
+        if (step != 0.0) rho[a] = fmax(rho[a] + (REAL)step * drho[a], P.rho0);
+        p[a] = tait_pressure(rho[a], P);
+        return;
+    }
+#endif
+    if (kind[a] != FLUID) return;
 #if SUMMATION
     rho[a] = rho_new[a];
 #else

@@ -16,6 +16,9 @@
 // DELTA_HYDROSTATIC as in density.cu), which compute_density_rate does otherwise: the
 // pressure gradient and the density rate then cost one walk over the neighbours, not two.
 // DELTA_LAGGED (scene delta_lagged): the diffusion from rho^{n-1} (rho_previous).
+// USE_DBC (boundary 'dbc'): wall particles are pressure neighbours of the fluid, with the
+// density and pressure density.cu gives them, and USE_WALLS is off (no Monaghan force, no
+// frame table).
 #include "sph.cuh"
 #if ONE_PASS
 #include "continuity.cuh"
@@ -85,18 +88,22 @@ extern "C" __global__ void compute_force(
         REAL rab[DIM];
         int centre[3];
         cell_coords(cell_of[a], G, centre);
-        for (int c = 0; c < NEIGHBOUR_CELLS; ++c) {
-            int cell = neighbour_cell(G, centre, c);
-            if (cell < 0) continue;
-            int start = cell_start[cell];
-            if (start < 0) continue;
-            int end = cell_end[cell];
+        const bool rows = rows_are_runs(G);
+        for (int c = 0; c < neighbour_runs(rows); ++c) {
+            int start, end;
+            if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
             for (int b = start; b < end; ++b) {
                 if (b == a) continue;
                 REAL r2 = pair_vector(x, a, b, P, rab);
                 if (r2 >= P.support2) continue;
                 const int kind_b = kind[b];
+#if USE_DBC
+                // a dynamic boundary particle is a pressure neighbour like a fluid one, at
+                // rest, with its own density and pressure (Crespo et al. 2007)
+                if (is_fluid && (kind_b == FLUID || kind_b == WALL)) {
+#else
                 if (is_fluid && kind_b == FLUID) {
+#endif
                     REAL r = sqrt(r2);
                     REAL f = gradient_factor(r, P.alpha_d, h);
                     REAL vdotr = R(0.0);

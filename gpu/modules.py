@@ -36,10 +36,10 @@ KERNELS = {
 STAGE_DEFINES = {
     "table": ("DIM", "PERIODIC_MASK"),
     "density": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "SUMMATION", "USE_DELTA",
-                "DELTA_HYDROSTATIC", "USE_SHIFTING"),
+                "DELTA_HYDROSTATIC", "USE_SHIFTING", "USE_DBC"),
     "force": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
               "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY", "ONE_PASS",
-              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED"),
+              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC"),
     "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
                "VERLET_DUALSPHYSICS", "USE_BODIES", "USE_LAMINAR_VISCOSITY"),
     "body": ("DIM",),
@@ -82,7 +82,7 @@ class SceneConfig:
 
 
 def scene_config(params, plan, precision: str) -> SceneConfig:
-    """The switches of a scene: dimension, kernel, density method and terms, boundaries,
+    """The switches of a scene: dimension, kernel, density method and terms, wall model,
     periodic axes, integrator, settling damping."""
     periodic_mask = 0
     for axis in params.periodic:
@@ -98,7 +98,10 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "DELTA_HYDROSTATIC": int(continuity and params.delta > 0
                                  and params.delta_method == "fourtakas"),
         "USE_SHIFTING": int(bool(getattr(params, "shifting", False))),
-        "USE_WALLS": int(plan.has_walls),
+        # boundary 'dbc': the walls are particles with a density and a pressure, not the
+        # Monaghan (2005) force (no USE_WALLS, no frame table)
+        "USE_WALLS": int(plan.has_walls and not plan.dbc),
+        "USE_DBC": int(plan.dbc),
         "USE_BODIES": int(plan.has_bodies),
         "USE_ARTIFICIAL_VISCOSITY": int(params.alpha > 0),
         "USE_LAMINAR_VISCOSITY": int(params.nu > 0),

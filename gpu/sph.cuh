@@ -168,6 +168,55 @@ __device__ __forceinline__ int neighbour_cell(const Grid& G, const int centre[3]
     return hash;
 }
 
+// The stencil walked as runs of sorted particles. In the row-major cell order (table.cu,
+// morton_bits 0) the cells c-1, c, c+1 along the last axis have consecutive hashes, so their
+// particles lie one after another in the sorted arrays: the 3^d cells are 3^(d-1) runs, each
+// from the first particle of its first non-empty cell to the last of its last (as
+// DualSPHysics walks its cells). The particles come in the same order as cell by cell, so
+// the sums are bit for bit those of a cell-by-cell walk. Where the last axis is periodic (a
+// wrapped row is not contiguous) or the cells are in Z-order, each run is one cell.
+#define NEIGHBOUR_ROWS (DIM == 3 ? 9 : 3)
+
+__device__ __forceinline__ bool rows_are_runs(const Grid& G) {
+    return G.morton_bits == 0 && !(PERIODIC_MASK & (1 << (DIM - 1)));
+}
+
+// How many runs `neighbour_run` numbers: NEIGHBOUR_ROWS, or NEIGHBOUR_CELLS one cell each.
+__device__ __forceinline__ int neighbour_runs(bool rows) {
+    return rows ? NEIGHBOUR_ROWS : NEIGHBOUR_CELLS;
+}
+
+// The particles [start, end) of the n-th run around `centre`; false if it holds none.
+__device__ __forceinline__ bool neighbour_run(const Grid& G, const int centre[3], int n,
+                                              bool rows, const int* __restrict__ cell_start,
+                                              const int* __restrict__ cell_end, int& start,
+                                              int& end) {
+    if (!rows) {
+        int cell = neighbour_cell(G, centre, n);
+        if (cell < 0) return false;
+        start = cell_start[cell];
+        if (start < 0) return false;
+        end = cell_end[cell];
+        return true;
+    }
+    // the cell of offset 0 along the last axis in row n (offsets of the other axes from n,
+    // first axis slowest, as neighbour_cell), then its row's ends clipped to the grid
+    int row = neighbour_cell(G, centre, n * 3 + 1);
+    if (row < 0) return false;
+    const int last = G.shape[DIM - 1];
+    const int c = centre[DIM - 1];
+    const int first_cell = row - (c > 0 ? 1 : 0);
+    const int last_cell = row + (c + 1 < last ? 1 : 0);
+    start = -1;
+    for (int cell = first_cell; cell <= last_cell; ++cell) {
+        int s = cell_start[cell];
+        if (s < 0) continue;
+        if (start < 0) start = s;
+        end = cell_end[cell];
+    }
+    return start >= 0;
+}
+
 // ------------------------------------------------------------------ Monaghan (2005) boundary
 // Phi(q), zero outside 0 < q < 2 (reference/boundary.py monaghan_phi).
 __device__ __forceinline__ REAL monaghan_phi(REAL q) {

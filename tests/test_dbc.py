@@ -61,12 +61,10 @@ def test_what_the_first_version_cannot_run_is_refused_naming_the_field(field, va
     assert str(value) in str(raised.value)
 
 
-def test_the_gpu_backend_is_refused_and_auto_runs_the_reference():
+def test_the_plan_names_the_wall_pressure_not_the_wall_repulsion():
     scene = cases.get("dam-break", 2, dx=0.146 / 8, boundary="dbc")
-    with pytest.raises(ValueError, match="boundary='dbc'.*backend='gpu'"):
-        twinsph.Simulation(scene, backend="gpu")
-    sim = twinsph.Simulation(scene, backend="auto")
-    assert sim.backend_name == "reference" and "dbc" in sim.backend_reason
+    sim = twinsph.Simulation(scene, backend="reference")
+    assert sim.plan.dbc and not sim.plan.has_frames
     assert any("dynamic boundary" in t for t in sim.plan.terms["compute_force"])
     assert not any("repulsion" in t for t in sim.plan.terms["compute_force"])
 

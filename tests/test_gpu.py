@@ -17,7 +17,7 @@ pytest.importorskip("cupy")
 from twinsph import Simulation, cases  # noqa: E402
 from twinsph.backends import gpu_available  # noqa: E402
 from twinsph.faults import NOT_FINITE  # noqa: E402
-from twinsph.particles import FLUID, LOST  # noqa: E402
+from twinsph.particles import FLUID, LOST, WALL  # noqa: E402
 
 _OK, _DETAIL = gpu_available()
 pytestmark = [
@@ -174,6 +174,20 @@ def test_periodic_stages_match_reference_taylor_green_2d():
     compare_stages(sim)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_dynamic_boundary_stages_match_reference(dim):
+    """boundary='dbc', stage by stage once the column has reached the far wall: the walls'
+    densities and pressures (rho, p of every particle are compared), their continuity rates
+    and the fluid's pressure pairs with them."""
+    dx = 0.0146 if dim == 2 else 0.0292
+    sim = Simulation(cases.get("dam-break", dim, dx=dx, boundary="dbc"), backend="reference")
+    run_reference_until(sim, lambda s: s.t >= 0.25)
+    walls = sim.backend.state()[0].kind == WALL
+    assert (sim.backend.state()[0].rho[walls] > sim.params.rho0).any()
+    errors = compare_stages(sim)
+    assert errors["drho"] <= STAGE_RTOL
+
+
 # ----------------------------------------------------------------- whole runs, float64
 WHOLE_RUNS = [
     ("dam-break", 2, {"dx": 0.0146}),
@@ -196,6 +210,10 @@ WHOLE_RUNS = [
     # the diffusion from rho^{n-1} (DELTA_LAGGED)
     ("dam-break", 3, {"dx": 0.0292, "integrator": "verlet-dualsphysics",
                       "delta_lagged": True}),
+    # dynamic boundary particles (USE_DBC): the walls' densities, pressures and pairs
+    ("dam-break", 2, {"dx": 0.0146, "boundary": "dbc"}),
+    ("dam-break", 3, {"dx": 0.0292, "boundary": "dbc"}),
+    ("hydrostatic", 2, {"dx": 0.025, "boundary": "dbc", "delta_method": "fourtakas"}),
 ]
 _INTEGRATOR_IDS = {"predictor-corrector": "-pc", "verlet-dualsphysics": "-vd"}
 
@@ -203,6 +221,7 @@ _INTEGRATOR_IDS = {"predictor-corrector": "-pc", "verlet-dualsphysics": "-vd"}
 @pytest.mark.parametrize("name,dim,params", WHOLE_RUNS,
                          ids=[f"{n}-{d}d" + _INTEGRATOR_IDS.get(p.get("integrator"), "")
                               + ("-lagged" if p.get("delta_lagged") else "")
+                              + ("-dbc" if p.get("boundary") == "dbc" else "")
                               for n, d, p in WHOLE_RUNS])
 def test_whole_run_positions_match_reference_float64(name, dim, params):
     """200 steps on both backends: the same number of steps and positions within 1e-8 of

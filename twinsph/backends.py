@@ -24,18 +24,10 @@ def gpu_available() -> tuple[bool, str]:
     return True, name.decode() if isinstance(name, bytes) else str(name)
 
 
-def resolve_backend(name: str, params=None) -> tuple[str, str]:
-    """The backend that will run and why: ('gpu' | 'reference' | 'parallel', reason). With
-    the scene's `params`, a scheme the GPU backend does not run yet (boundary='dbc') is
-    refused for 'gpu' and sent to the reference by 'auto'."""
+def resolve_backend(name: str) -> tuple[str, str]:
+    """The backend that will run and why: ('gpu' | 'reference' | 'parallel', reason)."""
     if name not in BACKENDS:
         raise ValueError(f"backend={name!r} is not valid: expected one of {BACKENDS}")
-    cpu_only = params is not None and params.boundary == "dbc"
-    if cpu_only and name == "gpu":
-        raise ValueError("boundary='dbc' is not valid with backend='gpu': dynamic boundary "
-                         "particles run on the 'reference' and 'parallel' backends so far")
-    if cpu_only and name == "auto":
-        return "reference", "auto: boundary='dbc' runs on the CPU backends so far"
     if name == "reference":
         return "reference", "asked for"
     if name == "parallel":

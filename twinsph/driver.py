@@ -82,7 +82,7 @@ class Simulation:
         self.scene = scene
         params = scene.resolve()
         # before any work: a backend that cannot run the scene is refused here
-        resolved = resolve_backend(backend, params)
+        resolved = resolve_backend(backend)
         particles, bodies = build_particles(scene, params)
         domain = default_domain(particles, params)
         _validate_layout(particles, params, domain)
@@ -103,7 +103,7 @@ class Simulation:
         self.params = params
         self.domain = domain
         self.plan = make_plan(params, particles)
-        self.backend_name, self.backend_reason = resolved or resolve_backend(backend, params)
+        self.backend_name, self.backend_reason = resolved or resolve_backend(backend)
         self.backend = make_backend(self.backend_name, particles, bodies, params, self.plan,
                                     domain, precision)
         self.particle_counts = {

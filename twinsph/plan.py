@@ -25,6 +25,14 @@ class StagePlan:
     has_walls: bool
     has_bodies: bool
     terms: dict[str, list[str]] = field(default_factory=dict)
+    #: boundary 'dbc': the walls carry a density and a pressure (no Monaghan wall force)
+    dbc: bool = False
+
+    @property
+    def has_frames(self) -> bool:
+        """Whether some particle needs a surface frame: the Monaghan (2005) force of walls
+        (not dynamic boundary particles) or of bodies."""
+        return self.has_bodies or (self.has_walls and not self.dbc)
 
     @property
     def stages(self) -> tuple[str, ...]:
@@ -112,4 +120,4 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         terms["advect"] = [f"verlet-dualsphysics (Euler step every {VERLET_EULER_EVERY})",
                            "Monaghan & Kos (1999) adaptive time step"]
     return StagePlan(params.dim, params.integrator, params.density_method, has_walls,
-                     has_bodies, terms)
+                     has_bodies, terms, dbc)
