@@ -6,7 +6,8 @@
 //                      the step's first fault
 // dt and the clock arrive as device scalars (float64 in either precision): no stage waits
 // for the host. Defines: DAMPING (settling phase), USE_SHIFTING, CONTINUITY,
-// PREDICTOR_CORRECTOR, VERLET_DUALSPHYSICS, USE_BODIES, USE_LAMINAR_VISCOSITY.
+// PREDICTOR_CORRECTOR, VERLET_DUALSPHYSICS, USE_BODIES, USE_LAMINAR_VISCOSITY, USE_DBC (with
+// VERLET_DUALSPHYSICS: the dynamic boundary particles' densities too).
 #include "sph.cuh"
 #if USE_BODIES
 #include "rigid.cuh"
@@ -36,11 +37,26 @@ extern "C" __global__ void advect(
     REAL* __restrict__ v_start,             // input/output: (n, DIM) or v^{n-1} (VERLET_DUALSPHYSICS)
     REAL* __restrict__ rho_start,           // input/output: (n,) or rho^{n-1}
     double largest_move,                    // input: one cell [m]; a longer move is a fault
+    REAL rho0,                              // input: [kg/m^3], the walls' floor (USE_DBC)
     unsigned long long* __restrict__ fault, // input/output: the fault record
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
-    if (a >= n || kind[a] != FLUID) return;
+    if (a >= n) return;
+#if USE_DBC && VERLET_DUALSPHYSICS
+    if (kind[a] == WALL && (phase == VERLET_STEP || phase == VERLET_EULER)) {
+        // a dynamic boundary particle: its density by the same step, no lower than rho0
+        // (velocity Verlet's density stage carries it otherwise); it does not move
+        const REAL dt = (REAL)*dt_in;
+        const REAL rho_a = rho[a];
+        const REAL new_rho = phase == VERLET_EULER ? rho_a + dt * drho[a]
+                                                   : rho_start[a] + R(2.0) * dt * drho[a];
+        rho_start[a] = rho_a;
+        rho[a] = fmax(new_rho, rho0);
+        return;
+    }
+#endif
+    if (kind[a] != FLUID) return;
     const double dt64 = *dt_in;
     const REAL dt = (REAL)dt64;
     const REAL half = (REAL)(0.5 * dt64);

@@ -20,8 +20,10 @@ MAX_REDUCE_BLOCKS = 1024  # advect.cu MAX_REDUCE_BLOCKS
 
 
 def advect(kernels, state, phase: int, dt, clock, damping_time: float, largest_move: float,
-           fault) -> None:
-    """One integrator phase of the fluid; dt and clock are () float64 device arrays."""
+           fault, rho0: float) -> None:
+    """One integrator phase of the fluid (and, with dynamic boundary particles under the
+    three-level Verlet, of the walls' densities, no lower than rho0 [kg/m^3]); dt and clock
+    are () float64 device arrays."""
     if phase == FORCES_ONLY:
         return
     n = state.n
@@ -29,7 +31,7 @@ def advect(kernels, state, phase: int, dt, clock, damping_time: float, largest_m
         np.int32(phase), dt, clock, np.float64(damping_time), state.x, state.v, state.rho,
         state.acc, state.drho, state.optional("shift"), state.kind, state.original_id,
         state.optional("x_start"), state.optional("v_start"), state.optional("rho_start"),
-        np.float64(largest_move), fault, np.int32(n)))
+        np.float64(largest_move), state.real(rho0), fault, np.int32(n)))
 
 
 def time_step(kernels, state, params, rigid, block_acc2, block_visc, fault):

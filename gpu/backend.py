@@ -152,7 +152,8 @@ class GpuBackend:
         """One integrator phase of the fluid at simulated time t (for the settling damping)."""
         advect_module.advect(self.kernels["advect"], self.particles,
                              advect_module.PHASES[phase], self._scalar(dt), self._scalar(t),
-                             self.params.damping_time, self.largest_move, self.fault)
+                             self.params.damping_time, self.largest_move, self.fault,
+                             self.params.rho0)
 
     def move_body(self, phase: str, dt) -> None:
         if self.rigid is None:

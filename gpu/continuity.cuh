@@ -9,6 +9,9 @@
 // step's densities, which damp the three-level step's odd-even mode instead of feeding it.
 // The two terms are added to `rate` one after the other, in the reference's order
 // (reference/density.py add_continuity_pair).
+// With USE_DBC also the wall pairs' term (no diffusion with a dynamic boundary particle) and
+// a wall particle's whole rate, summed by compute_density_rate or, under ONE_PASS, by
+// compute_force.
 #pragma once
 #include "sph.cuh"
 
@@ -30,3 +33,49 @@ __device__ __forceinline__ void add_continuity_pair(
     rate += P.diffusion * (m_b / rho_b) * R(2.0) * difference * f;
 #endif
 }
+
+#if USE_DBC
+// m_b v_ab . grad_a W_ab of a pair with one dynamic boundary particle (0 beyond the support):
+// the continuity equation's term alone, as DualSPHysics sums it for DBC
+// (reference/density.py wall_continuity_term). va: particle a's velocity.
+__device__ __forceinline__ REAL wall_continuity_term(
+    const REAL* __restrict__ x, const REAL va[DIM], const REAL* __restrict__ m, int a, int b,
+    const REAL* __restrict__ v, const Physics& P, REAL rab[DIM])
+{
+    REAL r2 = pair_vector(x, a, b, P, rab);
+    if (r2 >= P.support2) return R(0.0);
+    REAL f = gradient_factor(sqrt(r2), P.alpha_d, P.h);
+    REAL vdotr = R(0.0);
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+    return m[b] * vdotr * f;
+}
+
+// The continuity rate of dynamic boundary particle a (Crespo et al. 2007): drho_a/dt =
+// sum over fluid b of m_b v_ab . grad_a W_ab (reference/density.py wall_density_rates). A
+// wall's density rises as fluid presses towards it, and its Tait pressure pushes the fluid
+// back.
+__device__ REAL wall_density_rate(
+    const REAL* __restrict__ x, const REAL* __restrict__ v, const REAL* __restrict__ m,
+    const signed char* __restrict__ kind, const int* __restrict__ cell_of,
+    const int* __restrict__ cell_start, const int* __restrict__ cell_end, const Physics& P,
+    const Grid& G, int a)
+{
+    REAL va[DIM];
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
+    REAL rab[DIM];
+    REAL rate = R(0.0);
+    int centre[3];
+    cell_coords(cell_of[a], G, centre);
+    const bool rows = rows_are_runs(G);
+    for (int c = 0; c < neighbour_runs(rows); ++c) {
+        int start, end;
+        if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
+        for (int b = start; b < end; ++b) {
+            if (kind[b] == FLUID) rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
+        }
+    }
+    return rate;
+}
+#endif

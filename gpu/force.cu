@@ -16,9 +16,9 @@
 // DELTA_HYDROSTATIC as in density.cu), which compute_density_rate does otherwise: the
 // pressure gradient and the density rate then cost one walk over the neighbours, not two.
 // DELTA_LAGGED (scene delta_lagged): the diffusion from rho^{n-1} (rho_previous).
-// USE_DBC (boundary 'dbc'): wall particles are pressure neighbours of the fluid, with the
-// density and pressure density.cu gives them, and USE_WALLS is off (no Monaghan force, no
-// frame table).
+// USE_DBC (boundary 'dbc'): wall particles are pressure neighbours of the fluid, with their
+// own density and pressure, and USE_WALLS is off (no Monaghan force, no frame table); with
+// ONE_PASS the pass also sums each wall particle's continuity rate.
 #include "sph.cuh"
 #if ONE_PASS
 #include "continuity.cuh"
@@ -110,13 +110,23 @@ extern "C" __global__ void compute_force(
 #pragma unroll
                     for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
 #if ONE_PASS
-                    ++count;
-#if DELTA_LAGGED
-                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_previous[a],
-                                        rho_previous[b], rab, P);
-#else
-                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b], rab, P);
+#if USE_DBC
+                    if (kind_b == WALL) {
+                        // a dynamic boundary particle: the continuity term alone, as in
+                        // compute_density_rate (continuity.cuh wall_continuity_term)
+                        rate += m[b] * vdotr * f;
+                    } else
 #endif
+                    {
+                        ++count;
+#if DELTA_LAGGED
+                        add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b],
+                                            rho_previous[a], rho_previous[b], rab, P);
+#else
+                        add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b],
+                                            rab, P);
+#endif
+                    }
 #endif
                     REAL mu = h * vdotr / (r2 + P.eta2);
                     if (fabs(mu) > visc_a) visc_a = fabs(mu);
@@ -203,6 +213,13 @@ extern "C" __global__ void compute_force(
         }
 #endif
     }
+#if ONE_PASS && USE_DBC
+    else if (kind_a == WALL && cell_of[a] >= 0) {
+        // a dynamic boundary particle's continuity rate, which compute_density_rate sums
+        // otherwise (its own walk: a wall has no force)
+        rate = wall_density_rate(x, v, m, kind, cell_of, cell_start, cell_end, *phys, *grid, a);
+    }
+#endif
 #pragma unroll
     for (int k = 0; k < DIM; ++k) {
         acc[a * DIM + k] = acc_a[k];

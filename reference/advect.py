@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..particles import FLUID
+from ..particles import FLUID, WALL
 
 KICK, DRIFT, PREDICT, CORRECT, FORCES_ONLY, VERLET_STEP, VERLET_EULER = 0, 1, 2, 3, 4, 5, 6
 NONE_FAR = np.iinfo(np.int64).max  # no particle moved too far (above every index)
@@ -51,7 +51,7 @@ PHASES = {
 
 @njit(cache=True)
 def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting, shift, max_move,
-           x_start, v_start, rho_start, rank):
+           x_start, v_start, rho_start, rank, dbc, rho0):
     """Move fluid particles through one phase of the integrator; returns the lowest original
     index (rank (N,): the particle in each slot, the identity unless the particles were
     reordered) of a fluid particle that moved more than `max_move` [m] (one cell) in this
@@ -64,6 +64,9 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
     also moves each fluid particle by its shift (N, d) from the last density pass;
     x_start, v_start, rho_start hold the step's start
     state (predictor-corrector); v_start, rho_start the previous step's (verlet-dualsphysics).
+    With `dbc` (dynamic boundary particles) the verlet-dualsphysics phases also carry the
+    walls' densities, which never fall below rho0 [kg/m^3]; the walls do not move. (Under
+    velocity Verlet the density stage carries them.)
 
     Each particle updates only its own entries and the lowest index is a min-reduction, so
     reference/parallel.py compiles this same function with parallel=True; compiled as here
@@ -77,6 +80,14 @@ def advect(phase, dt, x, v, rho, acc, drho, kind, continuity, damping, shifting,
     far = NONE_FAR
     for a in prange(x.shape[0]):
         if kind[a] != FLUID:
+            if dbc and kind[a] == WALL and (phase == VERLET_STEP or phase == VERLET_EULER):
+                # no lower than rho0, as the density stage keeps them under velocity Verlet
+                if phase == VERLET_EULER:
+                    new_rho = rho[a] + dt * drho[a]
+                else:
+                    new_rho = rho_start[a] + 2.0 * dt * drho[a]
+                rho_start[a] = rho[a]
+                rho[a] = max(new_rho, rho0)
             continue
         move2 = 0.0
         if phase == KICK:

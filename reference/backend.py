@@ -119,7 +119,8 @@ class ReferenceBackend:
         first_far = self.advect_stage(
             PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
             not self.phys.summation, damping, self.phys.use_shifting, self.shift,
-            self.grid.cell_size.min(), self.x_start, self.v_start, self.rho_start, self.rank)
+            self.grid.cell_size.min(), self.x_start, self.v_start, self.rho_start, self.rank,
+            self.phys.dbc, self.phys.rho0)
         if first_far >= 0 and self.fault[0] == NO_FAULT:
             self.fault = (MOVED_TOO_FAR, int(first_far))
 

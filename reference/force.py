@@ -15,7 +15,7 @@ from numba import njit, prange
 
 from ..particles import BODY, FLUID, WALL
 from .boundary import boundary_strength
-from .density import add_continuity_pair
+from .density import add_continuity_pair, wall_density_rates
 from .kernels import gradient_factor
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
@@ -71,10 +71,14 @@ def force_sums(
                     vdotr = 0.0
                     for k in range(dim):
                         vdotr += (v[a, k] - v[b, k]) * rab[k]
-                    if phys.one_pass:
+                    if phys.one_pass and kb == FLUID:
                         count += 1
                         rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
                                                    diffused[a], diffused[b], rab, phys)
+                    elif phys.one_pass:
+                        # a dynamic boundary particle: the continuity term alone, as in
+                        # density_rates (reference/density.py wall_continuity_term)
+                        rate += m[b] * vdotr * f
                     mu = h * vdotr / (r2 + phys.eta2)
                     if abs(mu) > visc_max[a]:
                         visc_max[a] = abs(mu)
@@ -152,7 +156,8 @@ def compute_force(
     Outputs: acc (N, d) [m/s^2] (fluid: total; body: reaction of the fluid); contact_acc
     (N, d) (body: walls and other bodies); visc_max (N,) max_b |h v_ab.r_ab/(r^2+eta^2)|
     [m/s] for the time step; with phys.one_pass (integrator 'verlet-dualsphysics') also
-    drho (N,), the continuity rate of every fluid particle, and n_fluid_neighbours (N,),
+    drho (N,), the continuity rate of every fluid particle (and with phys.dbc of every wall
+    particle), and n_fluid_neighbours (N,),
     summed in the same walk over the neighbours (as the GPU's force kernel with ONE_PASS),
     which compute_density_pressure does otherwise; rho_previous (N,) holds rho^{n-1}, which
     the diffusion term reads with phys.delta_lagged.
@@ -164,3 +169,6 @@ def compute_force(
         force_sums(x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
                    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
                    drho, n_fluid_neighbours, rho_previous, blocks[block], blocks[block + 1])
+        if phys.one_pass and phys.dbc:
+            wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
+                               blocks[block], blocks[block + 1])

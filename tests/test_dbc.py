@@ -49,7 +49,6 @@ def test_walls_continue_the_fluid_lattice_a_support_deep_at_the_water_s_density(
 
 @pytest.mark.parametrize("field,value,case", [
     ("integrator", "predictor-corrector", "dam-break"),
-    ("integrator", "verlet-dualsphysics", "dam-break"),
     ("density_method", "summation", "dam-break"),
     ("boundary", "dbc", "dam-break-body"),  # bodies
     ("boundary", "dbc", "taylor-green"),  # no tank walls to build
@@ -69,10 +68,11 @@ def test_the_plan_names_the_wall_pressure_not_the_wall_repulsion():
     assert not any("repulsion" in t for t in sim.plan.terms["compute_force"])
 
 
-def test_dam_break_walls_hold_the_fluid_with_their_pressure():
+@pytest.mark.parametrize("integrator", ["verlet", "verlet-dualsphysics"])
+def test_dam_break_walls_hold_the_fluid_with_their_pressure(integrator):
     """The column falls on the floor and runs into the far wall: the walls' densities rise
     where the water presses (never below rho0) and no fluid particle gets into a wall."""
-    scene = cases.get("dam-break", 2, dx=0.146 / 10, boundary="dbc")
+    scene = cases.get("dam-break", 2, dx=0.146 / 10, boundary="dbc", integrator=integrator)
     sim = twinsph.Simulation(scene, backend="reference")
     start = sim.backend.state()[0]
     walls = start.kind == WALL

@@ -108,14 +108,16 @@ def test_hydrostatic_density_diffusion_stages_match_reference():
     sim.run(1e9, max_steps=100, progress=False)
     errors = compare_stages(sim)
     assert errors["drho"] <= STAGE_RTOL
+@pytest.mark.parametrize("boundary", ["repulsive", "dbc"])
 @pytest.mark.parametrize("dim", [2, 3])
-def test_one_pass_rates_match_reference(dim):
+def test_one_pass_rates_match_reference(dim, boundary):
     """integrator 'verlet-dualsphysics': compute_rates (on the GPU the force kernel compiled
     with ONE_PASS, which also sums the continuity rate) gives the reference's pressure,
-    density rate, neighbour counts and acceleration, from a dam break 60 steps in."""
+    density rate, neighbour counts and acceleration, from a dam break 60 steps in (with
+    dynamic boundary particles, the walls' pressures and rates too)."""
     dx = 0.0146 if dim == 2 else 0.0292
-    sim = Simulation(cases.get("dam-break", dim, dx=dx, integrator="verlet-dualsphysics"),
-                     backend="reference")
+    sim = Simulation(cases.get("dam-break", dim, dx=dx, integrator="verlet-dualsphysics",
+                               boundary=boundary), backend="reference")
     sim.run(1e9, max_steps=60, progress=False)
     ref = sim.backend
     gpu = gpu_backend_from(sim)
@@ -214,6 +216,8 @@ WHOLE_RUNS = [
     ("dam-break", 2, {"dx": 0.0146, "boundary": "dbc"}),
     ("dam-break", 3, {"dx": 0.0292, "boundary": "dbc"}),
     ("hydrostatic", 2, {"dx": 0.025, "boundary": "dbc", "delta_method": "fourtakas"}),
+    ("dam-break", 2, {"dx": 0.0146, "boundary": "dbc", "integrator": "verlet-dualsphysics"}),
+    ("dam-break", 3, {"dx": 0.0292, "boundary": "dbc", "integrator": "verlet-dualsphysics"}),
 ]
 _INTEGRATOR_IDS = {"predictor-corrector": "-pc", "verlet-dualsphysics": "-vd"}
 

@@ -40,10 +40,15 @@ SCENES = [
     ("taylor-green", {"dx": 0.1}, 20),
     # dynamic boundary particles: the walls' own density rates and pressures
     ("dam-break", {"dx": 0.146 / 8, "boundary": "dbc"}, 40),
+    # the same under the one-pass integrator (the walls' rates in the force stage)
+    ("dam-break", {"dx": 0.146 / 8, "boundary": "dbc", "integrator": "verlet-dualsphysics"},
+     50),
 ]
 
 
-@pytest.mark.parametrize("name,params,steps", SCENES, ids=[s[0] for s in SCENES])
+@pytest.mark.parametrize("name,params,steps", SCENES,
+                         ids=[s[0] + "".join(f"-{v}" for k, v in s[1].items() if k != "dx")
+                              for s in SCENES])
 def test_parallel_backend_equals_reference_bit_for_bit(name, params, steps):
     scene = cases.get(name, dim=2, **params)
     ref = twinsph.Simulation(scene, backend="reference")

@@ -115,15 +115,20 @@ def test_dam_break_front_follows_the_default_integrator():
     assert abs(fronts["verlet"] - fronts["verlet-dualsphysics"]) <= 2 * 0.0146, fronts
 
 
-@pytest.mark.parametrize("case,dim,dx", [("dam-break", 2, 0.0146), ("dam-break", 3, 0.0292),
-                                         ("hydrostatic", 2, 0.05)])
-def test_one_pass_rates_equal_the_two_stages_to_the_bit(case, dim, dx):
+@pytest.mark.parametrize("case,dim,dx,extra", [
+    ("dam-break", 2, 0.0146, {}),
+    ("dam-break", 3, 0.0292, {}),
+    ("hydrostatic", 2, 0.05, {"delta_method": "fourtakas"}),
+    ("dam-break", 2, 0.0146, {"boundary": "dbc"}),
+    ("dam-break", 3, 0.0292, {"boundary": "dbc"}),
+], ids=["dam-break-2d", "dam-break-3d", "hydrostatic-2d", "dam-break-2d-dbc",
+        "dam-break-3d-dbc"])
+def test_one_pass_rates_equal_the_two_stages_to_the_bit(case, dim, dx, extra):
     """compute_rates (the force walk also summing the continuity rate and counting the fluid
     neighbours) gives what compute_density_pressure then compute_force give, bit for bit:
-    the same pairs in the same order, the pair term written once (add_continuity_pair)."""
-    params = {"integrator": "verlet-dualsphysics"}
-    if case == "hydrostatic":
-        params["delta_method"] = "fourtakas"
+    the same pairs in the same order, the pair term written once (add_continuity_pair).
+    With dynamic boundary particles the walls' rates and pressures too."""
+    params = {"integrator": "verlet-dualsphysics", **extra}
     sim = twinsph.Simulation(cases.get(case, dim, dx=dx, **params), backend="reference")
     sim.run(1e9, max_steps=30, progress=False)
     be = sim.backend
@@ -140,6 +145,11 @@ def test_one_pass_rates_equal_the_two_stages_to_the_bit(case, dim, dx):
     fluid = be.particles.kind == 0
     for name in ("drho", "acc", "visc_max", "p", "count"):
         assert np.array_equal(one_pass[name][fluid], two_stages[name][fluid]), name
+    if extra.get("boundary") == "dbc":
+        walls = be.particles.kind == 1
+        assert np.abs(one_pass["drho"][walls]).max() > 0
+        for name in ("drho", "p"):
+            assert np.array_equal(one_pass[name][walls], two_stages[name][walls]), name
 
 
 def _odd_even_amplitudes(delta_lagged: bool, steps: int = 39) -> np.ndarray:

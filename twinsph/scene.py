@@ -63,8 +63,8 @@ PARAMETER_DOCS: dict[str, str] = {
     "boundary": "the tank walls: 'repulsive' (one layer of Monaghan 2005 repulsive particles, "
     "default) or 'dbc' (dynamic boundary particles, Crespo et al. 2007, as in DualSPHysics: "
     "layers of wall particles, as deep as the kernel's support, that carry a density by the "
-    "continuity equation and a pressure into the fluid's momentum equation; velocity Verlet, "
-    "continuity density, no bodies, the reference and parallel backends for now)",
+    "continuity equation and a pressure into the fluid's momentum equation; integrator "
+    "'verlet' or 'verlet-dualsphysics', continuity density, no bodies for now)",
     "density_band": "largest allowed |rho/rho0 - 1| before the run stops; default 0.5",
     "shifting": "particle shifting of Sun et al. (2017) for flows without a free surface: "
     "dr = -CFL Ma (2h)^2 sum_b V_b [1 + 0.2 (W_ab/W(dx))^4] grad W_ab, Ma = u_ref/c0; "
@@ -380,11 +380,13 @@ class Scene:
         if p.get("boundary") == "dbc":
             if not self.tanks:
                 raise _fail("boundary", "dbc", "the scene has no tank walls to build")
-            # the first version: the stages of velocity Verlet with continuity density
-            # (reference/density.py, reference/force.py); no body-wall contact through
+            # the walls' densities are carried by velocity Verlet's density stage or by the
+            # three-level step of 'verlet-dualsphysics' (reference/advect.py), not yet by
+            # the predictor-corrector's two half steps; no body-wall contact through
             # dynamic boundary particles yet
-            if integrator != "verlet":
-                raise _fail("integrator", integrator, "boundary='dbc' needs 'verlet' for now")
+            if integrator == "predictor-corrector":
+                raise _fail("integrator", integrator,
+                            "boundary='dbc' needs 'verlet' or 'verlet-dualsphysics' for now")
             if p.get("density_method", "continuity") != "continuity":
                 raise _fail("density_method", p["density_method"],
                             "boundary='dbc' needs 'continuity'")
