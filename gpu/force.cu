@@ -97,13 +97,13 @@ extern "C" __global__ void compute_force(
                 REAL r2 = pair_vector(x, a, b, P, rab);
                 if (r2 >= P.support2) continue;
                 const int kind_b = kind[b];
+                bool pressure_pair = kind_b == FLUID;
 #if USE_DBC
                 // a dynamic boundary particle is a pressure neighbour like a fluid one, at
                 // rest, with its own density and pressure (Crespo et al. 2007)
-                if (is_fluid && (kind_b == FLUID || kind_b == WALL)) {
-#else
-                if (is_fluid && kind_b == FLUID) {
+                pressure_pair = pressure_pair || kind_b == WALL;
 #endif
+                if (is_fluid && pressure_pair) {
                     REAL r = sqrt(r2);
                     REAL f = gradient_factor(r, P.alpha_d, h);
                     REAL vdotr = R(0.0);
