@@ -68,52 +68,63 @@ extern "C" __global__ void compute_density_rate(
 #pragma unroll
     for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
     const REAL rho_a = rho[a];
-    REAL rab[DIM];
+    // One pair inside the support: b, a fluid neighbour or (USE_DBC) a wall particle.
+    auto add_pair = [&](int b) {
+        REAL rab[DIM];
+#if USE_DBC
+        if (kind[b] == WALL) {
+            // a dynamic boundary particle: in the continuity sum as a particle at rest (no
+            // diffusion with it, not a fluid neighbour)
+            rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
+            return;
+        }
+#endif
+        REAL r2 = pair_vector(x, a, b, P, rab);
+        REAL r = sqrt(r2);
+        REAL q = r / P.h;
+        ++count;
+#if USE_SHIFTING
+        {
+            // sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4 (Sun et al. 2017)
+            REAL ratio = kernel_w(q, P.alpha_d) / P.w_dx;
+            REAL ratio2 = ratio * ratio;  // ratio**4 by squaring, as Numba computes it
+            REAL weight = (m[b] / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
+                          gradient_factor(r, P.alpha_d, P.h);
+#pragma unroll
+            for (int k = 0; k < DIM; ++k) gradient_c[k] += weight * rab[k];
+        }
+#endif
+#if SUMMATION
+        rho_sum += m[b] * kernel_w(q, P.alpha_d);
+#else
+        // grad_a W_ab = f r_ab
+        REAL f = gradient_factor(r, P.alpha_d, P.h);
+        // continuity with delta-SPH (continuity.cuh)
+        REAL vdotr = R(0.0);
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+        add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b], rab, P);
+#endif
+    };
     int centre[3];
     cell_coords(cell_of[a], G, centre);
     const bool rows = rows_are_runs(G);
+    // the candidate scan, pairs queued (sph.cuh PairQueue)
+    PairQueue queue;
     for (int c = 0; c < neighbour_runs(rows); ++c) {
         int start, end;
         if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
         for (int b = start; b < end; ++b) {
-            if (b == a) continue;
-            if (kind[b] != FLUID) {
+            const int kind_b = kind[b];
 #if USE_DBC
-                // a dynamic boundary particle: in the continuity sum as a particle at rest
-                // (no diffusion with it, not a fluid neighbour)
-                if (kind[b] == WALL) rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
-#endif
-                continue;
-            }
-            REAL r2 = pair_vector(x, a, b, P, rab);
-            if (r2 >= P.support2) continue;
-            REAL r = sqrt(r2);
-            REAL q = r / P.h;
-            ++count;
-#if USE_SHIFTING
-            {
-                // sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4 (Sun et al. 2017)
-                REAL ratio = kernel_w(q, P.alpha_d) / P.w_dx;
-                REAL ratio2 = ratio * ratio;  // ratio**4 by squaring, as Numba computes it
-                REAL weight = (m[b] / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
-                              gradient_factor(r, P.alpha_d, P.h);
-#pragma unroll
-                for (int k = 0; k < DIM; ++k) gradient_c[k] += weight * rab[k];
-            }
-#endif
-#if SUMMATION
-            rho_sum += m[b] * kernel_w(q, P.alpha_d);
+            const bool summed = kind_b == FLUID || kind_b == WALL;
 #else
-            // grad_a W_ab = f r_ab
-            REAL f = gradient_factor(r, P.alpha_d, P.h);
-            // continuity with delta-SPH (continuity.cuh)
-            REAL vdotr = R(0.0);
-#pragma unroll
-            for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
-            add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b], rab, P);
+            const bool summed = kind_b == FLUID;
 #endif
+            queue.offer(b != a && summed && distance2(x, a, b, P) < P.support2, b, add_pair);
         }
     }
+    queue.drain(add_pair);
     n_fluid_neighbours[a] = count;
 #if USE_SHIFTING
 #pragma unroll

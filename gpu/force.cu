@@ -85,127 +85,133 @@ extern "C" __global__ void compute_force(
         const int body_a = body_id[a];
         const int frame_a = is_fluid ? -1 : frame_id[a];  // a body particle's frame row
 #endif
-        REAL rab[DIM];
+        // One pair inside the support: b, the neighbour (sorted row).
+        auto add_pair = [&](int b) {
+            REAL rab[DIM];
+            const REAL r2 = pair_vector(x, a, b, P, rab);
+            const int kind_b = kind[b];
+            bool pressure_pair = kind_b == FLUID;
+#if USE_DBC
+            // a dynamic boundary particle is a pressure neighbour like a fluid one, at
+            // rest, with its own density and pressure (Crespo et al. 2007)
+            pressure_pair = pressure_pair || kind_b == WALL;
+#endif
+            if (is_fluid && pressure_pair) {
+                REAL r = sqrt(r2);
+                REAL f = gradient_factor(r, P.alpha_d, h);
+                REAL vdotr = R(0.0);
+#pragma unroll
+                for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+#if ONE_PASS
+#if USE_DBC
+                if (kind_b == WALL) {
+                    // a dynamic boundary particle: the continuity term alone, as in
+                    // compute_density_rate (continuity.cuh wall_continuity_term)
+                    rate += m[b] * vdotr * f;
+                } else
+#endif
+                {
+                    ++count;
+#if DELTA_LAGGED
+                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b],
+                                        rho_previous[a], rho_previous[b], rab, P);
+#else
+                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b],
+                                        rab, P);
+#endif
+                }
+#endif
+                REAL mu = h * vdotr / (r2 + P.eta2);
+                if (fabs(mu) > visc_a) visc_a = fabs(mu);
+                // pressure, with artificial viscosity on approach (Monaghan 1992)
+                REAL coeff = pa_rho2 + p[b] / (rho[b] * rho[b]);
+#if USE_ARTIFICIAL_VISCOSITY
+                if (vdotr < R(0.0)) coeff += -P.alpha * P.c0 * mu / (R(0.5) * (rho_a + rho[b]));
+#endif
+                REAL scale = -m[b] * coeff * f;
+#pragma unroll
+                for (int k = 0; k < DIM; ++k) acc_a[k] += scale * rab[k];
+#if USE_LAMINAR_VISCOSITY
+                // Morris et al. (1997), Lo & Shao (2002): r_ab . grad W = f r^2
+                REAL lam = m[b] * R(4.0) * P.nu * f * r2 / ((rho_a + rho[b]) * (r2 + P.eta2));
+#pragma unroll
+                for (int k = 0; k < DIM; ++k) acc_a[k] += lam * (va[k] - v[b * DIM + k]);
+#endif
+            }
+#if USE_WALLS || USE_BODIES
+            else if (is_fluid) {
+                bool boundary = false;
+#if USE_WALLS
+                boundary = boundary || kind_b == WALL;
+#endif
+#if USE_BODIES
+                boundary = boundary || kind_b == BODY;
+#endif
+                if (boundary) {
+                    const int frame_b = frame_id[b];
+                    REAL strength = boundary_strength(rab, frame_b, normal, tangent1,
+                                                      tangent2, spacing, curved, h,
+                                                      P.beta_wall);
+                    if (strength != R(0.0)) {
+                        REAL scale = m[b] / (m_a + m[b]) * strength;
+#pragma unroll
+                        for (int k = 0; k < DIM; ++k)
+                            acc_a[k] += scale * normal[frame_b * DIM + k];
+                    }
+                }
+            }
+#endif
+#if USE_BODIES
+            else if (kind_b == FLUID) {
+                // body particle a: minus the force its surface exerts on fluid particle b
+                REAL rba[DIM];
+                pair_vector(x, b, a, P, rba);
+                REAL strength = boundary_strength(rba, frame_a, normal, tangent1, tangent2,
+                                                  spacing, curved, h, P.beta_wall);
+                if (strength != R(0.0)) {
+                    REAL scale = m[b] / (m[b] + m_a) * strength;
+#pragma unroll
+                    for (int k = 0; k < DIM; ++k) acc_a[k] -= scale * normal[frame_a * DIM + k];
+                }
+            } else if (
+#if USE_WALLS
+                kind_b == WALL ||
+#endif
+                (kind_b == BODY && body_id[b] != body_a)) {
+                // body-wall and body-body contact, the same law both ways
+                const int frame_b = frame_id[b];
+                REAL push = boundary_strength(rab, frame_b, normal, tangent1, tangent2,
+                                              spacing, curved, h, P.beta_wall);
+                REAL scale = m[b] / (m_a + m[b]);
+#pragma unroll
+                for (int k = 0; k < DIM; ++k)
+                    contact_a[k] += scale * push * normal[frame_b * DIM + k];
+                if (kind_b == BODY) {
+                    REAL rba[DIM];
+                    pair_vector(x, b, a, P, rba);
+                    REAL back = boundary_strength(rba, frame_a, normal, tangent1, tangent2,
+                                                  spacing, curved, h, P.beta_wall);
+#pragma unroll
+                    for (int k = 0; k < DIM; ++k)
+                        contact_a[k] -= scale * back * normal[frame_a * DIM + k];
+                }
+            }
+#endif
+        };
         int centre[3];
         cell_coords(cell_of[a], G, centre);
         const bool rows = rows_are_runs(G);
+        // The candidate scan: each particle of the runs, its distance only; the pairs inside
+        // the support are queued and summed together (see PAIR_BATCH above).
+        PairQueue queue;
         for (int c = 0; c < neighbour_runs(rows); ++c) {
             int start, end;
             if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
             for (int b = start; b < end; ++b) {
-                if (b == a) continue;
-                REAL r2 = pair_vector(x, a, b, P, rab);
-                if (r2 >= P.support2) continue;
-                const int kind_b = kind[b];
-                bool pressure_pair = kind_b == FLUID;
-#if USE_DBC
-                // a dynamic boundary particle is a pressure neighbour like a fluid one, at
-                // rest, with its own density and pressure (Crespo et al. 2007)
-                pressure_pair = pressure_pair || kind_b == WALL;
-#endif
-                if (is_fluid && pressure_pair) {
-                    REAL r = sqrt(r2);
-                    REAL f = gradient_factor(r, P.alpha_d, h);
-                    REAL vdotr = R(0.0);
-#pragma unroll
-                    for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
-#if ONE_PASS
-#if USE_DBC
-                    if (kind_b == WALL) {
-                        // a dynamic boundary particle: the continuity term alone, as in
-                        // compute_density_rate (continuity.cuh wall_continuity_term)
-                        rate += m[b] * vdotr * f;
-                    } else
-#endif
-                    {
-                        ++count;
-#if DELTA_LAGGED
-                        add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b],
-                                            rho_previous[a], rho_previous[b], rab, P);
-#else
-                        add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b],
-                                            rab, P);
-#endif
-                    }
-#endif
-                    REAL mu = h * vdotr / (r2 + P.eta2);
-                    if (fabs(mu) > visc_a) visc_a = fabs(mu);
-                    // pressure, with artificial viscosity on approach (Monaghan 1992)
-                    REAL coeff = pa_rho2 + p[b] / (rho[b] * rho[b]);
-#if USE_ARTIFICIAL_VISCOSITY
-                    if (vdotr < R(0.0)) coeff += -P.alpha * P.c0 * mu / (R(0.5) * (rho_a + rho[b]));
-#endif
-                    REAL scale = -m[b] * coeff * f;
-#pragma unroll
-                    for (int k = 0; k < DIM; ++k) acc_a[k] += scale * rab[k];
-#if USE_LAMINAR_VISCOSITY
-                    // Morris et al. (1997), Lo & Shao (2002): r_ab . grad W = f r^2
-                    REAL lam = m[b] * R(4.0) * P.nu * f * r2 / ((rho_a + rho[b]) * (r2 + P.eta2));
-#pragma unroll
-                    for (int k = 0; k < DIM; ++k) acc_a[k] += lam * (va[k] - v[b * DIM + k]);
-#endif
-                }
-#if USE_WALLS || USE_BODIES
-                else if (is_fluid) {
-                    bool boundary = false;
-#if USE_WALLS
-                    boundary = boundary || kind_b == WALL;
-#endif
-#if USE_BODIES
-                    boundary = boundary || kind_b == BODY;
-#endif
-                    if (boundary) {
-                        const int frame_b = frame_id[b];
-                        REAL strength = boundary_strength(rab, frame_b, normal, tangent1,
-                                                          tangent2, spacing, curved, h,
-                                                          P.beta_wall);
-                        if (strength != R(0.0)) {
-                            REAL scale = m[b] / (m_a + m[b]) * strength;
-#pragma unroll
-                            for (int k = 0; k < DIM; ++k)
-                                acc_a[k] += scale * normal[frame_b * DIM + k];
-                        }
-                    }
-                }
-#endif
-#if USE_BODIES
-                else if (kind_b == FLUID) {
-                    // body particle a: minus the force its surface exerts on fluid particle b
-                    REAL rba[DIM];
-                    pair_vector(x, b, a, P, rba);
-                    REAL strength = boundary_strength(rba, frame_a, normal, tangent1, tangent2,
-                                                      spacing, curved, h, P.beta_wall);
-                    if (strength != R(0.0)) {
-                        REAL scale = m[b] / (m[b] + m_a) * strength;
-#pragma unroll
-                        for (int k = 0; k < DIM; ++k) acc_a[k] -= scale * normal[frame_a * DIM + k];
-                    }
-                } else if (
-#if USE_WALLS
-                    kind_b == WALL ||
-#endif
-                    (kind_b == BODY && body_id[b] != body_a)) {
-                    // body-wall and body-body contact, the same law both ways
-                    const int frame_b = frame_id[b];
-                    REAL push = boundary_strength(rab, frame_b, normal, tangent1, tangent2,
-                                                  spacing, curved, h, P.beta_wall);
-                    REAL scale = m[b] / (m_a + m[b]);
-#pragma unroll
-                    for (int k = 0; k < DIM; ++k)
-                        contact_a[k] += scale * push * normal[frame_b * DIM + k];
-                    if (kind_b == BODY) {
-                        REAL rba[DIM];
-                        pair_vector(x, b, a, P, rba);
-                        REAL back = boundary_strength(rba, frame_a, normal, tangent1, tangent2,
-                                                      spacing, curved, h, P.beta_wall);
-#pragma unroll
-                        for (int k = 0; k < DIM; ++k)
-                            contact_a[k] -= scale * back * normal[frame_a * DIM + k];
-                    }
-                }
-#endif
+                queue.offer(b != a && distance2(x, a, b, P) < P.support2, b, add_pair);
             }
         }
+        queue.drain(add_pair);
 #if USE_GRAVITY
         if (is_fluid) {
 #pragma unroll

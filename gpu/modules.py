@@ -14,6 +14,7 @@ denormals, for little gain in these memory- and latency-bound kernels.
 from __future__ import annotations
 
 import functools
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,10 +37,10 @@ KERNELS = {
 STAGE_DEFINES = {
     "table": ("DIM", "PERIODIC_MASK"),
     "density": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "SUMMATION", "USE_DELTA",
-                "DELTA_HYDROSTATIC", "USE_SHIFTING", "USE_DBC"),
+                "DELTA_HYDROSTATIC", "USE_SHIFTING", "USE_DBC", "PAIR_BATCH"),
     "force": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
               "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY", "ONE_PASS",
-              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC"),
+              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC", "PAIR_BATCH"),
     "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
                "VERLET_DUALSPHYSICS", "USE_BODIES", "USE_LAMINAR_VISCOSITY", "USE_DBC"),
     "body": ("DIM",),
@@ -81,6 +82,19 @@ class SceneConfig:
         return tuple(opts)
 
 
+#: Pairs each thread queues before its warp sums them (sph.cuh PairQueue); 0 sums each pair
+#: where the candidate scan finds it. TWINSPH_PAIR_BATCH overrides it (for comparisons).
+PAIR_BATCH = 16
+
+
+def pair_batch() -> int:
+    """PAIR_BATCH, or TWINSPH_PAIR_BATCH (0 to 64)."""
+    value = os.environ.get("TWINSPH_PAIR_BATCH", str(PAIR_BATCH))
+    if not value.isdigit() or int(value) > 64:
+        raise ValueError(f"TWINSPH_PAIR_BATCH={value!r} is not valid: expected 0 to 64")
+    return int(value)
+
+
 def scene_config(params, plan, precision: str) -> SceneConfig:
     """The switches of a scene: dimension, kernel, density method and terms, wall model,
     periodic axes, integrator, settling damping."""
@@ -112,6 +126,7 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "ONE_PASS": int(plan.one_pass),
         "DELTA_LAGGED": int(plan.one_pass and continuity and params.delta > 0
                             and params.delta_lagged),
+        "PAIR_BATCH": pair_batch(),
     }
     return SceneConfig(precision, tuple(sorted(defines.items())))
 

@@ -217,6 +217,49 @@ __device__ __forceinline__ bool neighbour_run(const Grid& G, const int centre[3]
     return start >= 0;
 }
 
+// r^2 of a pair (pair_vector without keeping the vector): the candidate scan's test.
+__device__ __forceinline__ REAL distance2(const REAL* __restrict__ x, int a, int b,
+                                          const Physics& P) {
+    REAL rab[DIM];
+    return pair_vector(x, a, b, P, rab);
+}
+
+// The pairs inside the support, queued before they are summed. The threads of a warp are
+// particles of the same few cells and scan the same candidates in step, but only ~15% of the
+// candidates (3D) are inside a given particle's support: summed where each is found, the
+// warp runs the pair's whole arithmetic for nearly every candidate, some lane being inside.
+// Queued, each thread keeps its own pairs (PAIR_BATCH of them) and the warp sums them all
+// when some thread's queue is full, then at the end: the pair arithmetic runs about once per
+// pair, not once per candidate. Each thread still sums its pairs in the order it found them,
+// so the results are bit for bit those of summing at once. PAIR_BATCH 0: summed at once
+// (TWINSPH_PAIR_BATCH, gpu/modules.py).
+#ifndef PAIR_BATCH
+#define PAIR_BATCH 16
+#endif
+struct PairQueue {
+#if PAIR_BATCH
+    int pending[PAIR_BATCH];
+    int filled = 0;
+#endif
+    // candidate b, inside the support or not; `pair(b)` sums one pair
+    template <class Pair>
+    __device__ __forceinline__ void offer(bool inside, int b, Pair& pair) {
+#if PAIR_BATCH
+        if (inside) pending[filled++] = b;
+        if (__any_sync(__activemask(), filled == PAIR_BATCH)) drain(pair);
+#else
+        if (inside) pair(b);
+#endif
+    }
+    template <class Pair>
+    __device__ __forceinline__ void drain(Pair& pair) {
+#if PAIR_BATCH
+        for (int j = 0; j < filled; ++j) pair(pending[j]);
+        filled = 0;
+#endif
+    }
+};
+
 // ------------------------------------------------------------------ Monaghan (2005) boundary
 // Phi(q), zero outside 0 < q < 2 (reference/boundary.py monaghan_phi).
 __device__ __forceinline__ REAL monaghan_phi(REAL q) {
