@@ -64,18 +64,13 @@ __device__ REAL wall_density_rate(
     REAL va[DIM];
 #pragma unroll
     for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
-    REAL rab[DIM];
     REAL rate = R(0.0);
-    int centre[3];
-    cell_coords(cell_of[a], G, centre);
-    const bool rows = rows_are_runs(G);
-    for (int c = 0; c < neighbour_runs(rows); ++c) {
-        int start, end;
-        if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
-        for (int b = start; b < end; ++b) {
-            if (kind[b] == FLUID) rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
-        }
-    }
+    auto add_pair = [&](int b) {
+        REAL rab[DIM];
+        rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
+    };
+    sum_pairs(x, a, cell_of[a], G, P, cell_start, cell_end,
+              [&](int b) { return kind[b] == FLUID; }, add_pair);
     return rate;
 }
 #endif

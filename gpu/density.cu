@@ -29,24 +29,18 @@ extern "C" __global__ void compute_density_rate(
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
     if (a >= n) return;
-#if USE_DBC
-    if (kind[a] == WALL && cell_of[a] >= 0) {
-        drho[a] = wall_density_rate(x, v, m, kind, cell_of, cell_start, cell_end, *phys,
-                                    *grid, a);
-        n_fluid_neighbours[a] = 0;
-#if USE_SHIFTING
-#pragma unroll
-        for (int k = 0; k < DIM; ++k) shift[a * DIM + k] = R(0.0);
-#endif
-        return;
-    }
-#endif
     if (kind[a] != FLUID || cell_of[a] < 0) {
-        // No sums here, but the row is written all the same: drho, n_fluid_neighbours and
-        // shift have one buffer that build_table does not gather (gpu/layout.py RECOMPUTED),
-        // so until now this row held another particle's values.
+        // No fluid sums here, but the row is written all the same: drho, n_fluid_neighbours
+        // and shift have one buffer that build_table does not gather (gpu/layout.py
+        // RECOMPUTED), so until now this row held another particle's values.
 #if !SUMMATION
-        drho[a] = R(0.0);
+        REAL rate = R(0.0);
+#if USE_DBC
+        if (kind[a] == WALL && cell_of[a] >= 0)  // a dynamic boundary particle's own rate
+            rate = wall_density_rate(x, v, m, kind, cell_of, cell_start, cell_end, *phys,
+                                     *grid, a);
+#endif
+        drho[a] = rate;
 #endif
         n_fluid_neighbours[a] = 0;
 #if USE_SHIFTING
@@ -106,25 +100,16 @@ extern "C" __global__ void compute_density_rate(
         add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b], rab, P);
 #endif
     };
-    int centre[3];
-    cell_coords(cell_of[a], G, centre);
-    const bool rows = rows_are_runs(G);
-    // the candidate scan, pairs queued (sph.cuh PairQueue)
-    PairQueue queue;
-    for (int c = 0; c < neighbour_runs(rows); ++c) {
-        int start, end;
-        if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
-        for (int b = start; b < end; ++b) {
-            const int kind_b = kind[b];
+    // fluid neighbours and (USE_DBC) wall particles; walls without DBC and bodies act
+    // through the force only
+    auto summed = [&](int b) {
 #if USE_DBC
-            const bool summed = kind_b == FLUID || kind_b == WALL;
+        return kind[b] == FLUID || kind[b] == WALL;
 #else
-            const bool summed = kind_b == FLUID;
+        return kind[b] == FLUID;
 #endif
-            queue.offer(b != a && summed && distance2(x, a, b, P) < P.support2, b, add_pair);
-        }
-    }
-    queue.drain(add_pair);
+    };
+    sum_pairs(x, a, cell_of[a], G, P, cell_start, cell_end, summed, add_pair);
     n_fluid_neighbours[a] = count;
 #if USE_SHIFTING
 #pragma unroll

@@ -198,20 +198,8 @@ extern "C" __global__ void compute_force(
             }
 #endif
         };
-        int centre[3];
-        cell_coords(cell_of[a], G, centre);
-        const bool rows = rows_are_runs(G);
-        // The candidate scan: each particle of the runs, its distance only; the pairs inside
-        // the support are queued and summed together (see PAIR_BATCH above).
-        PairQueue queue;
-        for (int c = 0; c < neighbour_runs(rows); ++c) {
-            int start, end;
-            if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
-            for (int b = start; b < end; ++b) {
-                queue.offer(b != a && distance2(x, a, b, P) < P.support2, b, add_pair);
-            }
-        }
-        queue.drain(add_pair);
+        sum_pairs(x, a, cell_of[a], G, P, cell_start, cell_end, [](int) { return true; },
+                  add_pair);
 #if USE_GRAVITY
         if (is_fluid) {
 #pragma unroll

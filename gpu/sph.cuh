@@ -260,6 +260,29 @@ struct PairQueue {
     }
 };
 
+// The walk over the neighbours of particle a (in cell `cell`): every candidate b != a of the
+// stencil's runs that `accept(b)` takes and that lies inside the support is queued, and
+// `pair(b)` sums it (in the order found, through the PairQueue).
+template <class Accept, class Pair>
+__device__ __forceinline__ void sum_pairs(const REAL* __restrict__ x, int a, int cell,
+                                          const Grid& G, const Physics& P,
+                                          const int* __restrict__ cell_start,
+                                          const int* __restrict__ cell_end, Accept accept,
+                                          Pair& pair) {
+    int centre[3];
+    cell_coords(cell, G, centre);
+    const bool rows = rows_are_runs(G);
+    PairQueue queue;
+    for (int c = 0; c < neighbour_runs(rows); ++c) {
+        int start, end;
+        if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
+        for (int b = start; b < end; ++b) {
+            queue.offer(b != a && accept(b) && distance2(x, a, b, P) < P.support2, b, pair);
+        }
+    }
+    queue.drain(pair);
+}
+
 // ------------------------------------------------------------------ Monaghan (2005) boundary
 // Phi(q), zero outside 0 < q < 2 (reference/boundary.py monaghan_phi).
 __device__ __forceinline__ REAL monaghan_phi(REAL q) {
