@@ -16,8 +16,8 @@
 #    each of which takes seconds), and writes $OUT/gpu_bench.json (card, date, command,
 #    git commit, ns per particle-step);
 # 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some
-#    of "ceilings dualsphysics scaling speedup floor stages speedup3d memory onepass"; the
-#    default leaves out the last two), into a scratch folder
+#    of "ceilings dualsphysics scaling speedup floor stages speedup3d memory onepass
+#    pairqueue"; the default leaves out the last three), into a scratch folder
 #    (TWINSPH_BENCH_DIR to keep it), packed after each one into $OUT/bench_results.tar.gz
 #    (the device returns at most 8 files), their log in $OUT/bench.log: the card's ceilings
 #    (benchmarks/ceilings.py), the GPU scaling study in 2D (1e4..1e7) and 3D (1e4..5e6)
@@ -28,7 +28,9 @@
 #    minutes on an H100 on top of the ~100 s above. "memory": the 3D float32 dam break at
 #    1e7 with each gather (TWINSPH_GATHER=double, scratch) and at 1e8 (benchmarks/big_scene.py:
 #    live and held bytes per particle; ~3 min). "onepass": the float32 one-pass dam breaks
-#    of benchmarks/onepass_float32.py (~1 min). TWINSPH_GIT_COMMIT names the commit
+#    of benchmarks/onepass_float32.py (~1 min). "pairqueue": benchmarks/dualsphysics.py's
+#    one-pass runs, both wall models, with TWINSPH_PAIR_BATCH=0 and 16 (~3 min; sph.cuh
+#    PairQueue). TWINSPH_GIT_COMMIT names the commit
 #    where the machine has no git.
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -240,6 +242,14 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
             done
             timeout 150 python -m benchmarks.big_scene --size 1e8 --steps 3 \
                 --out "$BENCH/big_scene-3d-1e8.json"
+            pack
+        fi
+        if wants pairqueue; then  # DualSPHysics's dam breaks, pairs summed at once or queued
+            for batch in 0 16; do
+                TWINSPH_PAIR_BATCH=$batch timeout 150 python -m benchmarks.dualsphysics \
+                    --integrators verlet-dualsphysics --boundaries repulsive dbc \
+                    --out "$BENCH/dualsphysics-pair-batch-$batch.json"
+            done
             pack
         fi
         if wants onepass; then  # where the float32 one-pass runs stop, and delta_lagged

@@ -84,7 +84,8 @@ class SceneConfig:
 
 #: Pairs each thread queues before its warp sums them (sph.cuh PairQueue); 0 sums each pair
 #: where the candidate scan finds it. TWINSPH_PAIR_BATCH overrides it (for comparisons).
-PAIR_BATCH = 16
+#: 0 until the queue has been timed on a device (benchmarks/NOTES.md, session 7).
+PAIR_BATCH = 0
 
 
 def pair_batch() -> int:

@@ -232,9 +232,10 @@ __device__ __forceinline__ REAL distance2(const REAL* __restrict__ x, int a, int
 // when some thread's queue is full, then at the end: the pair arithmetic runs about once per
 // pair, not once per candidate. Each thread still sums its pairs in the order it found them,
 // so the results are bit for bit those of summing at once. PAIR_BATCH 0: summed at once
-// (TWINSPH_PAIR_BATCH, gpu/modules.py).
+// (the default until the queue is timed on a device; TWINSPH_PAIR_BATCH=16 turns it on,
+// gpu/modules.py).
 #ifndef PAIR_BATCH
-#define PAIR_BATCH 16
+#define PAIR_BATCH 0
 #endif
 struct PairQueue {
 #if PAIR_BATCH

@@ -160,8 +160,8 @@ def test_dynamic_boundary_walls_compile_without_the_wall_force_or_frames(monkeyp
     fields = particle_fields(3, np.float32, plan.has_frames, plan.has_bodies, params.integrator,
                              params.shifting)
     assert not {f.name for f in fields} & (FRAMES | {"frame_id"})
-    monkeypatch.setenv("TWINSPH_PAIR_BATCH", "0")
-    assert "-DPAIR_BATCH=0" in scene_config(params, plan, "float32").options("force")
+    monkeypatch.setenv("TWINSPH_PAIR_BATCH", "16")
+    assert "-DPAIR_BATCH=16" in scene_config(params, plan, "float32").options("force")
     monkeypatch.setenv("TWINSPH_PAIR_BATCH", "65")
     with pytest.raises(ValueError, match="TWINSPH_PAIR_BATCH='65'"):
         scene_config(params, plan, "float32")

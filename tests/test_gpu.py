@@ -363,9 +363,9 @@ PAIR_QUEUE_RUNS = [
                          ids=[f"{n}-{d}d" + ("-dbc-vd" if "boundary" in p else "")
                               for n, d, p in PAIR_QUEUE_RUNS])
 def test_pair_queue_changes_nothing_to_the_bit(monkeypatch, name, dim, params):
-    """Pairs queued and summed by the warp together (sph.cuh PairQueue) or summed where the
-    scan finds them (TWINSPH_PAIR_BATCH=0): each thread adds its pairs in the same order, so
-    100 float32 steps agree to the bit."""
+    """Pairs queued and summed by the warp together (sph.cuh PairQueue, TWINSPH_PAIR_BATCH=16)
+    or summed where the scan finds them (0): each thread adds its pairs in the same order,
+    so 100 float32 steps agree to the bit."""
     results = []
     for batch in ("0", "16"):
         monkeypatch.setenv("TWINSPH_PAIR_BATCH", batch)
