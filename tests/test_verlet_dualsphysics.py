@@ -87,10 +87,13 @@ def test_closed_periodic_box_conserves_momentum():
     assert np.abs(after - before).max() <= 1e-12 * scale
 
 
-def test_restart_mid_cycle_ends_bit_identical(tmp_path):
-    """A checkpoint taken between two Euler steps carries v^{n-1} and rho^{n-1}: the
-    restarted run ends where the uninterrupted one does, to the bit."""
-    scene = cases.get("dam-break", 2, dx=0.0146, integrator="verlet-dualsphysics")
+@pytest.mark.parametrize("boundary", ["repulsive", "dbc"])
+def test_restart_mid_cycle_ends_bit_identical(tmp_path, boundary):
+    """A checkpoint taken between two Euler steps carries v^{n-1} and rho^{n-1} (with
+    dynamic boundary particles the walls' too): the restarted run ends where the
+    uninterrupted one does, to the bit."""
+    scene = cases.get("dam-break", 2, dx=0.0146, integrator="verlet-dualsphysics",
+                      boundary=boundary)
     whole = twinsph.Simulation(scene, backend="reference")
     whole.run(1e9, progress=False, max_steps=90)
     first = twinsph.Simulation(scene, backend="reference")
