@@ -125,12 +125,14 @@ def test_hydrostatic_tank_pressure_and_stillness():
     assert speed <= 0.02, f"max speed {speed:.4f} sqrt(gH)"
 
 
-def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostatic():
+@pytest.mark.parametrize("integrator", ["verlet", "verlet-dualsphysics"])
+def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostatic(integrator):
     """The test above with dynamic boundary particles (boundary='dbc', Crespo et al. 2007)
     and the diffusion less its hydrostatic part: walls that carry pressure and fill the
-    kernel hold the tank still (measured: layers within 1.2%, largest speed 0.007
-    sqrt(gH); benchmarks/NOTES.md)."""
-    errors, lost, speed = _hydrostatic_tank_at_2s(boundary="dbc", delta_method="fourtakas")
+    kernel hold the tank still, under either Verlet (measured: layers within 1.15%, largest
+    speed 0.0070 sqrt(gH) with both; benchmarks/NOTES.md)."""
+    errors, lost, speed = _hydrostatic_tank_at_2s(boundary="dbc", delta_method="fourtakas",
+                                                  integrator=integrator)
     assert lost == 0
     assert max(errors) <= 0.05, f"layer pressure error {max(errors):.3f}"
     assert speed <= 0.02, f"max speed {speed:.4f} sqrt(gH)"
