@@ -35,15 +35,15 @@ __device__ __forceinline__ void add_continuity_pair(
 }
 
 #if USE_DBC
-// m_b v_ab . grad_a W_ab of a pair with one dynamic boundary particle (0 beyond the support):
-// the continuity equation's term alone, as DualSPHysics sums it for DBC
-// (reference/density.py wall_continuity_term). va: particle a's velocity.
+// m_b v_ab . grad_a W_ab of a pair with one dynamic boundary particle, b inside the support
+// (sum_pairs hands over no other): the continuity equation's term alone, as DualSPHysics
+// sums it for DBC (reference/density.py wall_continuity_term, which also tests the
+// distance: its list walk does not). va: particle a's velocity.
 __device__ __forceinline__ REAL wall_continuity_term(
     const REAL* __restrict__ x, const REAL va[DIM], const REAL* __restrict__ m, int a, int b,
     const REAL* __restrict__ v, const Physics& P, REAL rab[DIM])
 {
     REAL r2 = pair_vector(x, a, b, P, rab);
-    if (r2 >= P.support2) return R(0.0);
     REAL f = gradient_factor(sqrt(r2), P.alpha_d, P.h);
     REAL vdotr = R(0.0);
 #pragma unroll
