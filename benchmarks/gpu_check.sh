@@ -235,6 +235,14 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
                 --out "$BENCH/" --figure "$BENCH/speedup-3d.png"
             pack
         fi
+        if wants pairqueue; then  # DualSPHysics's dam breaks, pairs summed at once or queued
+            for batch in 0 16; do
+                TWINSPH_PAIR_BATCH=$batch timeout 150 python -m benchmarks.dualsphysics \
+                    --integrators verlet-dualsphysics --boundaries repulsive dbc \
+                    --out "$BENCH/dualsphysics-pair-batch-$batch.json"
+            done
+            pack
+        fi
         if wants memory; then  # issue 6: bytes per particle of a 3D float32 scene, 1e8 on one card
             for gather in double scratch; do
                 TWINSPH_GATHER=$gather timeout 60 python -m benchmarks.big_scene --size 1e7 \
@@ -242,14 +250,6 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
             done
             timeout 150 python -m benchmarks.big_scene --size 1e8 --steps 3 \
                 --out "$BENCH/big_scene-3d-1e8.json"
-            pack
-        fi
-        if wants pairqueue; then  # DualSPHysics's dam breaks, pairs summed at once or queued
-            for batch in 0 16; do
-                TWINSPH_PAIR_BATCH=$batch timeout 150 python -m benchmarks.dualsphysics \
-                    --integrators verlet-dualsphysics --boundaries repulsive dbc \
-                    --out "$BENCH/dualsphysics-pair-batch-$batch.json"
-            done
             pack
         fi
         if wants onepass; then  # where the float32 one-pass runs stop, and delta_lagged
