@@ -475,6 +475,7 @@ def test_scene_too_large_for_device_raises_memory_error(monkeypatch):
     assert needed > free
 
 
+@pytest.mark.card
 def test_time_steps_do_not_synchronise_with_the_host():
     """Steps enqueue work only: no stage copies to the host (CuPy raises if one does)."""
     import cupyx
@@ -577,6 +578,7 @@ GRAPH_RUNS = [
 @pytest.mark.parametrize("name,dim,params", GRAPH_RUNS,
                          ids=[f"{r[0]}-{r[1]}d" + ("-pc" if "integrator" in r[2] else "")
                               for r in GRAPH_RUNS])
+@pytest.mark.card
 def test_cuda_graph_replays_equal_eager_steps(monkeypatch, name, dim, params):
     """Steps replayed from a captured CUDA graph (gpu/graph.py) give the bits of the same
     steps launched one by one, and the step count, clock and dt agree."""
@@ -598,6 +600,7 @@ def test_cuda_graph_replays_equal_eager_steps(monkeypatch, name, dim, params):
     assert with_graphs.backend.lost == eager.backend.lost
 
 
+@pytest.mark.card
 def test_cuda_graph_replays_mixed_with_eager_steps_equal_eager_steps(monkeypatch):
     """Sampling, output and odd step counts put eager steps between replays: the replays
     then go on from the clock and dt those steps left (not from the last replay's)."""
