@@ -304,6 +304,10 @@ def _compile(code: str, options: tuple[str, ...]) -> tuple[ctypes.CDLL, dict]:
         _launcher(name, params, barriers) for name, (params, barriers) in kernels.items())
     flags = ["-std=c++20", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-U_FORTIFY_SOURCE",
              "-w", *defines]
+    if os.environ.get("TWINSPH_HOST_CUDA_SANITIZE", "0") == "1":
+        # out-of-bounds reads and writes, undefined behaviour: the process must run with
+        # libasan preloaded (LD_PRELOAD=$(g++ -print-file-name=libasan.so))
+        flags += ["-fsanitize=address,undefined", "-fno-omit-frame-pointer", "-g"]
     digest = hashlib.sha256((text + "\0".join(flags)).encode()).hexdigest()[:20]
     library = _cache_dir() / f"module-{digest}.so"
     if not library.exists():
