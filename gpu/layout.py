@@ -7,9 +7,10 @@ Three kinds of array (`Field.storage`):
   two buffers of each and gathers from one into the other in one launch; 'scratch' holds
   one buffer of each and one scratch buffer as wide as the widest row, and gathers a few
   arrays at a time into the scratch and copies them back (a launch and a copy per group,
-  `scratch_groups`; 33 fewer bytes per particle in 3D float32). 'auto', the default, takes
-  'scratch' from SCRATCH_FROM particles up, where memory matters and a few more launches
-  do not;
+  `scratch_groups`). The scratch is the buffer of acc (SCRATCH_HOST), whose rows are dead
+  while the gather runs: 45 fewer bytes per particle than 'double' in 3D float32. 'auto',
+  the default, takes 'scratch' from SCRATCH_FROM particles up, where memory matters and a
+  few more launches do not;
 - RECOMPUTED: the rates an evaluation writes (acc, drho, ...), and the sorted cell_of,
   which build_table's find_cell_range writes for every row after the gather. Every
   integrator's evaluation is build_table then the kernels that write them, nothing reads
@@ -128,20 +129,34 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
     return fields
 
 
+#: The recomputed field whose buffer is also the 'scratch' gather's scratch. Its rows are
+#: dead while build_table gathers: the force kernel rewrites every one after the sort, and
+#: nothing reads them before it (the RECOMPUTED rule above). A row of acc is d REAL, as wide
+#: as the widest gathered row (x, v), so the scratch costs no memory of its own.
+SCRATCH_HOST = "acc"
+
+
 def scratch_row_bytes(fields: list[Field]) -> int:
     """Row bytes of the 'scratch' gather's scratch buffer: the widest gathered row."""
     return max((f.row_bytes() for f in fields if f.storage == GATHERED), default=0)
 
 
+def scratch_host_row_bytes(fields: list[Field]) -> int:
+    """Row bytes of SCRATCH_HOST, the recomputed field the scratch shares its buffer with."""
+    return next(f.row_bytes() for f in fields if f.name == SCRATCH_HOST)
+
+
 def field_bytes_per_particle(fields: list[Field], gather: str = "double") -> int:
     """Device bytes per particle of the per-particle arrays among `fields`: each recomputed
     array once, each gathered array twice ('double': it is gathered into a second buffer)
-    or once plus the scratch row ('scratch')."""
+    or once ('scratch': the scratch is SCRATCH_HOST's buffer, widened if a gathered row is
+    wider)."""
     gathered = sum(f.row_bytes() for f in fields if f.storage == GATHERED)
     recomputed = sum(f.row_bytes() for f in fields if f.storage == RECOMPUTED)
     if gather == "double":
         return 2 * gathered + recomputed
-    return gathered + scratch_row_bytes(fields) + recomputed
+    return (gathered + recomputed
+            + max(0, scratch_row_bytes(fields) - scratch_host_row_bytes(fields)))
 
 
 def bytes_per_particle(fields: list[Field], gather: str = "double") -> int:

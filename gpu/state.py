@@ -18,6 +18,7 @@ from ..particles import Particles
 from .layout import (
     FRAME,
     GATHERED,
+    SCRATCH_HOST,
     Field,
     boundary_rows,
     host_column,
@@ -72,7 +73,7 @@ class DeviceParticles:
                 self.front[f.name] = values
                 if gather == "double":
                     self.back[f.name] = cupy.empty(shape, f.dtype)
-            else:
+            elif not (gather == "scratch" and f.name == SCRATCH_HOST):
                 self.single[f.name] = values
         self.sort_key = cupy.zeros(n, cupy.int64)
         self.sorted_index = cupy.arange(n, dtype=cupy.int32)
@@ -87,8 +88,15 @@ class DeviceParticles:
             self.tables = ((fronts, backs), (backs, fronts))
         else:
             self.groups = scratch_groups(fields, n)
-            size = max((g.offsets[-1] + g.sizes[-1] for g in self.groups), default=0)
+            host = next(f for f in fields if f.name == SCRATCH_HOST)
+            host_bytes = n * host.row_bytes()
+            size = max([host_bytes] + [g.offsets[-1] + g.sizes[-1] for g in self.groups])
+            # acc's rows are the scratch's first bytes: dead while build_table gathers
+            # (gpu/layout.py SCRATCH_HOST), rewritten by the force kernel after it
             self.scratch = cupy.empty(max(1, size), cupy.uint8)
+            self.single[SCRATCH_HOST] = (self.scratch[:host_bytes].view(host.dtype)
+                                         .reshape(n, host.columns))
+            self.single[SCRATCH_HOST][...] = 0
             by_name = {f.name: f for f in self.gathered}
             self.launches = []
             for g in self.groups:
@@ -145,7 +153,8 @@ class DeviceParticles:
     def reorder(self, reorder_data) -> None:
         """Gather every gathered field into the order of the sorted keys: new[i] =
         old[sorted_index[sort_key[i] mod n]] (table.cu reorder_data). The recomputed fields
-        keep their rows until their kernels rewrite them."""
+        keep their rows until their kernels rewrite them, but for acc under 'scratch', whose
+        buffer the gather uses."""
         blocks = min(4096, (self.n + 255) // 256)
         order = (self.sort_key, self.sorted_index)
         if self.gather == "double":

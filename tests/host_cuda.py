@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 import types
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -213,8 +214,19 @@ class HostArray(np.ndarray):
         return np.array(self)
 
 
+#: bytes of every live array the stand-in allocated, by id (the pool's used_bytes())
+_LIVE: dict[int, int] = {}
+
+
+def _track(array: HostArray) -> HostArray:
+    if id(array) not in _LIVE:
+        _LIVE[id(array)] = array.nbytes
+        weakref.finalize(array, _LIVE.pop, id(array), None)
+    return array
+
+
 def _host(values, dtype=None) -> HostArray:
-    return np.array(values, dtype=dtype, copy=True, order="C").view(HostArray)
+    return _track(np.array(values, dtype=dtype, copy=True, order="C").view(HostArray))
 
 
 def _filled(shape, dtype) -> np.ndarray:
@@ -224,7 +236,9 @@ def _filled(shape, dtype) -> np.ndarray:
 
 
 def _as_host(array) -> HostArray:
-    return array if isinstance(array, HostArray) else np.asarray(array).view(HostArray)
+    if isinstance(array, HostArray):
+        return array
+    return _track(np.asarray(array).view(HostArray))
 
 
 # ------------------------------------------------------------------ kernels
@@ -446,11 +460,13 @@ class _Device:
 
 
 class _Pool:
+    """The device memory pool: the live arrays the stand-in allocated (there is no cache)."""
+
     def used_bytes(self) -> int:
-        return 0
+        return sum(_LIVE.values())
 
     def total_bytes(self) -> int:
-        return 0
+        return self.used_bytes()
 
     def free_all_blocks(self) -> None:
         pass
@@ -539,3 +555,21 @@ def install() -> types.ModuleType:
 
 def enabled() -> bool:
     return os.environ.get("TWINSPH_HOST_CUDA", "0") == "1"
+
+
+def main(argv: list[str]) -> int:
+    """`python tests/host_cuda.py -m MODULE ARGS...`: run a module (a benchmark, say) with
+    the stand-in installed, to see that its GPU path runs before a device call."""
+    import runpy
+
+    if len(argv) < 2 or argv[0] != "-m":
+        print(main.__doc__, file=sys.stderr)
+        return 2
+    install()
+    sys.argv = argv[1:]
+    runpy.run_module(argv[1], run_name="__main__", alter_sys=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

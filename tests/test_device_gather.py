@@ -119,11 +119,13 @@ def test_each_sort_moves_every_gathered_row_with_its_particle(host_cupy, gather)
         for f in fields:
             if f.storage == GATHERED:
                 assert np.array_equal(after[f.name], before[f.name][order]), (round_, f.name)
-            elif f.storage == RECOMPUTED:
+            elif f.storage == RECOMPUTED and not (gather == "scratch" and f.name == "acc"):
                 assert np.array_equal(after[f.name], before[f.name]), (round_, f.name)
         # find_cell_range: where each particle is stored now, for the next sort
         state.sorted_index[after["original_id"]] = np.arange(n, dtype=np.int32)
     if gather == "scratch":
+        # acc's buffer is the scratch: no memory of its own (its rows are dead in the gather)
+        assert np.shares_memory(state.acc, state.scratch)
         assert not state.back and state.parity == 0
         assert len(state.groups) < len(state.gathered)
     else:
@@ -146,7 +148,8 @@ def test_the_two_gathers_store_the_same_state(host_cupy):
         state.reorder(reorder_data)
     double, scratch = (_snapshot(states[g]) for g in ("double", "scratch"))
     for name in double:
-        assert np.array_equal(double[name], scratch[name]), name
+        if name != "acc":  # the scratch's buffer under 'scratch': the force rewrites it
+            assert np.array_equal(double[name], scratch[name]), name
     # the scene order comes back through original_id
     for name in ("x", "rho", "kind"):
         stored = states["scratch"].to_scene_order(name)

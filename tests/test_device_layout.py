@@ -80,15 +80,15 @@ def test_summation_density_alone_holds_a_summed_density():
 
 
 # The dam break (walls, no body, velocity Verlet), bytes per particle: gathered arrays twice
-# ('double') or once plus a scratch row as wide as the widest ('scratch'), recomputed ones
-# once, then the sort's 20 (the keys, their double buffer while they sort, sorted_index).
-# 3D float32: gathered x, v 24 + rho, p, m 12 + kind 1 + original_id, frame_id 8 = 45,
-# twice = 90, or 45 + 12 = 57; drho, acc, visc_max, n_fluid_neighbours, cell_of 28; 20.
+# ('double') or once ('scratch': the scratch is acc's buffer, as wide as the widest gathered
+# row), recomputed ones once, then the sort's 20 (the keys, their double buffer while they
+# sort, sorted_index). 3D float32: gathered x, v 24 + rho, p, m 12 + kind 1 + original_id,
+# frame_id 8 = 45, twice = 90, or 45; drho, acc, visc_max, n_fluid_neighbours, cell_of 28; 20.
 # Each wall particle adds its frame row once: normal, tangent1, tangent2 36 + spacing 8 +
 # curved 1 = 45.
 @pytest.mark.parametrize("dim,real,double,scratch,per_boundary", [
-    (2, np.float32, 118, 89, 25), (2, np.float64, 190, 141, 49),
-    (3, np.float32, 138, 105, 45), (3, np.float64, 230, 173, 89),
+    (2, np.float32, 118, 81, 25), (2, np.float64, 190, 125, 49),
+    (3, np.float32, 138, 93, 45), (3, np.float64, 230, 149, 89),
 ])
 def test_dam_break_bytes_per_particle(dim, real, double, scratch, per_boundary):
     fields = particle_fields(dim, real, has_frames=True, has_bodies=False,
