@@ -1,16 +1,17 @@
 """build_table's gather of the GPU state (gpu/state.py `DeviceParticles.reorder`), run on the
-CPU: CuPy is stood in for by NumPy arrays whose device addresses are their host addresses,
-and the reorder_data kernel (gpu/table.cu) by the same loop in NumPy. What it checks is the
-bookkeeping a device run would otherwise be the first to see: the sorted keys alone give each
-row's origin (sorted_index[key mod N]), the 'scratch' gather's groups, offsets and copies
-back, the 'double' gather's buffer swaps, and the arrays that are not gathered."""
+CPU: CuPy is stood in for by NumPy arrays whose device addresses are their host addresses
+(tests/host_cuda.py), and the reorder_data kernel (gpu/table.cu) by the same loop in NumPy.
+What it checks is the bookkeeping a device run would otherwise be the first to see: the
+sorted keys alone give each row's origin (sorted_index[key mod N]), the 'scratch' gather's
+groups, offsets and copies back, the 'double' gather's buffer swaps, and the arrays that are
+not gathered."""
 
 from __future__ import annotations
 
 import ctypes
 import sys
-import types
 
+import host_cuda
 import numpy as np
 import pytest
 
@@ -19,50 +20,11 @@ from twinsph.geometry import build_particles
 from twinsph.gpu.layout import GATHERED, RECOMPUTED, particle_fields
 
 
-class HostPointer:
-    """Stands in for cupy.cuda.MemoryPointer: an address in a host array."""
-
-    def __init__(self, owner: np.ndarray, offset: int = 0) -> None:
-        self.owner, self.offset = owner, offset
-
-    @property
-    def ptr(self) -> int:
-        return self.owner.ctypes.data + self.offset
-
-    def __add__(self, offset: int) -> HostPointer:
-        return HostPointer(self.owner, self.offset + offset)
-
-    def copy_from_device_async(self, source: HostPointer, size: int, stream=None) -> None:
-        ctypes.memmove(self.ptr, source.ptr, size)
-
-
-class HostArray(np.ndarray):
-    """A NumPy array with the two CuPy members DeviceParticles uses: .data and .get()."""
-
-    @property
-    def data(self) -> HostPointer:  # type: ignore[override]
-        return HostPointer(self)
-
-    def get(self) -> np.ndarray:
-        return np.array(self)
-
-
-def _host(values) -> HostArray:
-    return np.ascontiguousarray(values).view(HostArray)
-
-
 @pytest.fixture
 def host_cupy(monkeypatch):
-    """A `cupy` module made of NumPy, enough for DeviceParticles."""
-    fake = types.ModuleType("cupy")
-    fake.asarray = lambda a, dtype=None: _host(np.asarray(a, dtype=dtype).copy())
-    fake.zeros = lambda shape, dtype=float: _host(np.zeros(shape, dtype))
-    fake.empty = lambda shape, dtype=float: _host(np.zeros(shape, dtype))
-    fake.full = lambda shape, value, dtype=None: _host(np.full(shape, value, dtype))
-    fake.arange = lambda n, dtype=None: _host(np.arange(n, dtype=dtype))
-    for name in ("int8", "int32", "int64", "uint8", "uint64", "float32", "float64"):
-        setattr(fake, name, getattr(np, name))
-    fake.ndarray = HostArray
+    """The host stand-in for `cupy` (tests/host_cuda.py), of which only the arrays are used
+    here: reorder_data below is NumPy, so no kernel is compiled."""
+    fake = host_cuda.make_module()
     monkeypatch.setitem(sys.modules, "cupy", fake)
     return fake
 
