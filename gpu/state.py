@@ -62,6 +62,8 @@ class DeviceParticles:
                 self.frames[f.name] = cupy.asarray(
                     np.ascontiguousarray(rows.reshape(shape), dtype=f.dtype))
                 continue
+            if gather == "scratch" and f.name == SCRATCH_HOST:
+                continue  # a view of the scratch, below
             shape = (n, f.columns) if f.columns else (n,)
             start = host_column(particles, f.name, n, dim)
             if start is None:
@@ -73,7 +75,7 @@ class DeviceParticles:
                 self.front[f.name] = values
                 if gather == "double":
                     self.back[f.name] = cupy.empty(shape, f.dtype)
-            elif not (gather == "scratch" and f.name == SCRATCH_HOST):
+            else:
                 self.single[f.name] = values
         self.sort_key = cupy.zeros(n, cupy.int64)
         self.sorted_index = cupy.arange(n, dtype=cupy.int32)
