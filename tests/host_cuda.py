@@ -165,7 +165,7 @@ static void hc_run(const unsigned g[3], const unsigned b[3], bool barriers,
 
 _KERNEL = re.compile(r'extern\s+"C"\s+__global__\s+void\s+(\w+)\s*\(')
 _COMMENT = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
-#: numpy dtypes of the C types the kernels take (REAL is the module's precision)
+#: numpy dtypes of the C types the kernels take (after the preprocessor: REAL spelled out)
 _C_TYPES = {
     "float": np.float32, "double": np.float64, "int": np.int32, "unsigned int": np.uint32,
     "unsigned": np.uint32, "long long": np.int64, "unsigned long long": np.uint64,
@@ -245,7 +245,7 @@ def _as_host(array) -> HostArray:
 @dataclass(frozen=True)
 class Param:
     name: str
-    c_type: str  # without qualifiers, e.g. 'REAL', 'unsigned long long', 'Physics'
+    c_type: str  # without qualifiers, e.g. 'float', 'unsigned long long', 'Physics'
     pointer: bool
 
 
@@ -340,15 +340,13 @@ def _compile(code: str, options: tuple[str, ...]) -> tuple[ctypes.CDLL, dict]:
 class HostKernel:
     """One kernel of a HostModule: called as CuPy's RawKernel, (grid, block, args)."""
 
-    def __init__(self, library: ctypes.CDLL, name: str, params: list[Param], real) -> None:
-        self.name, self.params, self.real = name, params, np.dtype(real)
+    def __init__(self, library: ctypes.CDLL, name: str, params: list[Param]) -> None:
+        self.name, self.params = name, params
         self.launch = getattr(library, f"hc_launch_{name}")
         self.launch.restype = None
         self.launch.argtypes = [ctypes.POINTER(ctypes.c_uint)] * 2 + [ctypes.c_void_p]
 
     def _dtype(self, c_type: str):
-        if c_type == "REAL":
-            return self.real
         if c_type in _C_TYPES:
             return np.dtype(_C_TYPES[c_type])
         return None  # a struct (Physics, Grid): passed as bytes
@@ -404,14 +402,12 @@ class HostModule:
     """Stands in for cupy.RawModule(code=..., options=...)."""
 
     def __init__(self, code: str, options: tuple[str, ...] = (), **kwargs) -> None:
-        real = np.float64 if "-DREAL=double" in options else np.float32
         self.library, self.kernels = _compile(code, tuple(options))
-        self.real = real
 
     def get_function(self, name: str) -> HostKernel:
         if name not in self.kernels:
             raise AttributeError(f"the module has no kernel {name!r}")
-        return HostKernel(self.library, name, self.kernels[name][0], self.real)
+        return HostKernel(self.library, name, self.kernels[name][0])
 
 
 # ------------------------------------------------------------------ the rest of cupy.cuda
