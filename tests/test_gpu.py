@@ -411,7 +411,8 @@ GATHER_RUNS = [  # (case, dim, settings, CUDA graphs): every kind of gathered ar
     ("dam-break-body", 2, {"integrator": "predictor-corrector", "density_method": "summation"},
      "0"),
     ("dam-break", 3, {"integrator": "verlet-dualsphysics"}, "0"),
-    ("dam-break-body", 2, {}, "1"),  # the copies back from the scratch in captured graphs
+    # the copies back from the scratch in captured graphs (a card's: graphs are not emulated)
+    pytest.param("dam-break-body", 2, {}, "1", marks=pytest.mark.card),
 ]
 
 
