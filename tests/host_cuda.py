@@ -549,9 +549,6 @@ def install() -> types.ModuleType:
     return module
 
 
-def enabled() -> bool:
-    return os.environ.get("TWINSPH_HOST_CUDA", "0") == "1"
-
 
 def main(argv: list[str]) -> int:
     """`python tests/host_cuda.py -m MODULE ARGS...`: run a module (a benchmark, say) with
