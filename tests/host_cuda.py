@@ -549,7 +549,6 @@ def install() -> types.ModuleType:
     return module
 
 
-
 def main(argv: list[str]) -> int:
     """`python tests/host_cuda.py -m MODULE ARGS...`: run a module (a benchmark, say) with
     the stand-in installed, to see that its GPU path runs before a device call."""
