@@ -186,19 +186,20 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
         return n * (8 + 4 + gathered), n * gathered
     if kernel == "memset_cell_start":
         return 0, 4 * cells
-    if kernel == "find_cell_range":  # x, kind, original_id -> cell_of, sorted_index (int32),
-        # start and end per occupied cell (the rows either side from cache)
+    if kernel == "find_cell_range":  # x, kind, original_id -> sorted_index (int32), start
+        # and end per occupied cell (the rows either side from cache; each kernel recomputes
+        # a particle's cell from x, gpu/layout.py)
         read = n * (rb["x"] + rb["kind"] + rb["original_id"])
-        return read, n * (rb["cell_of"] + 4) + 8 * occupied
+        return read, n * 4 + 8 * occupied
     if kernel == "watch":  # original_id only for a faulty particle
-        return n * (rb["x"] + rb["v"] + rb["kind"] + rb["cell_of"]) + nf * rb["rho"], 0
-    if kernel == "compute_density_rate":  # fluid a and fluid b: x, v, rho, m; kind of all
-        # drho and the count of every row (zero where there is no sum: not gathered)
-        fluid_rows = rb["x"] + rb["v"] + rb["rho"] + rb["m"] + rb["cell_of"]
-        return n * rb["kind"] + nf * fluid_rows + 8 * touched, n * (
+        return n * (rb["x"] + rb["v"] + rb["kind"]) + nf * rb["rho"], 0
+    if kernel == "compute_density_rate":  # fluid a and fluid b: x, v, rho, m; kind and x of
+        # all (the cell); drho and the count of every row (zero where there is no sum)
+        fluid_rows = rb["v"] + rb["rho"] + rb["m"]
+        return n * (rb["kind"] + rb["x"]) + nf * fluid_rows + 8 * touched, n * (
             rb["drho"] + rb["n_fluid_neighbours"])
     if kernel == "update_density_pressure":
-        return n * rb["kind"] + nf * (rb["cell_of"] + rb["rho"] + rb["drho"]), nf * (
+        return n * rb["kind"] + nf * (rb["x"] + rb["rho"] + rb["drho"]), nf * (
             rb["rho"] + rb["p"])
     if kernel == "compute_force":  # x of every candidate; fluid rows; wall frames near fluid
         fluid_rows = rb["v"] + rb["rho"] + rb["p"] + rb["m"]
@@ -206,7 +207,7 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
         wall_rows = rb["m"] + rb["frame_id"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
         if c["dim"] == 3:  # boundary_strength reads whether the wall is curved, and t2
             wall_rows += rb["curved"] + rb["tangent2"]
-        read = n * (rb["kind"] + rb["cell_of"]) + nt * rb["x"] + nf * fluid_rows
+        read = n * rb["kind"] + nt * rb["x"] + nf * fluid_rows
         return read + nwt * wall_rows + 8 * touched, n * (rb["acc"] + rb["visc_max"])
     if kernel == "advect_kick":
         return n * rb["kind"] + nf * (rb["v"] + rb["acc"]), nf * rb["v"]

@@ -144,7 +144,7 @@ class GpuBackend:
         (update_density_pressure with no density step), then compute_force compiled with
         ONE_PASS, which sums the continuity rate beside the force."""
         density_module.update_pressure(self.kernels["density"], self.particles,
-                                       self.phys_buffer, self._zero)
+                                       self.grid_buffer, self.phys_buffer, self._zero)
         force_module.compute_force(self.kernels["force"], self.particles, self.grid_buffer,
                                    self.phys_buffer)
 

@@ -52,13 +52,13 @@ __device__ __forceinline__ REAL wall_continuity_term(
 }
 
 // The continuity rate of dynamic boundary particle a (Crespo et al. 2007): drho_a/dt =
-// sum over fluid b of m_b v_ab . grad_a W_ab (reference/density.py wall_density_rates). A
+// sum over fluid b of m_b v_ab . grad_a W_ab (reference/density.py wall_density_rates), a in
+// cell cell_a. A
 // wall's density rises as fluid presses towards it, and its Tait pressure pushes the fluid
 // back.
 __device__ REAL wall_density_rate(
     const REAL* __restrict__ x, const REAL* __restrict__ v, const REAL* __restrict__ m,
-    const signed char* __restrict__ kind, const int* __restrict__ cell_of,
-    const int* __restrict__ cell_start, const int* __restrict__ cell_end, const Physics& P,
+    const signed char* __restrict__ kind, int cell_a, const int* __restrict__ cell_start, const int* __restrict__ cell_end, const Physics& P,
     const Grid& G, int a)
 {
     REAL va[DIM];
@@ -69,7 +69,7 @@ __device__ REAL wall_density_rate(
         REAL rab[DIM];
         rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
     };
-    sum_pairs(x, a, cell_of[a], G, P, cell_start, cell_end,
+    sum_pairs(x, a, cell_a, G, P, cell_start, cell_end,
               [&](int b) { return kind[b] == FLUID; }, add_pair);
     return rate;
 }

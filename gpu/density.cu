@@ -16,7 +16,6 @@ extern "C" __global__ void compute_density_rate(
     const REAL* __restrict__ rho,           // input: (n,) densities [kg/m^3]
     const REAL* __restrict__ m,             // input: (n,) masses [kg]
     const signed char* __restrict__ kind,   // input: (n,)
-    const int* __restrict__ cell_of,        // input: (n,) cell hash, -1 outside
     const int* __restrict__ cell_start,     // input: (n_cells,)
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const Physics* __restrict__ phys,       // input
@@ -29,16 +28,18 @@ extern "C" __global__ void compute_density_rate(
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
     if (a >= n) return;
-    if (kind[a] != FLUID || cell_of[a] < 0) {
+    const Grid G = *grid;
+    const int cell_a = cell_of(x, kind, a, G);
+    if (kind[a] != FLUID || cell_a < 0) {
         // No fluid sums here, but the row is written all the same: drho, n_fluid_neighbours
         // and shift have one buffer that build_table does not gather (gpu/layout.py
         // RECOMPUTED), so until now this row held another particle's values.
 #if !SUMMATION
         REAL rate = R(0.0);
 #if USE_DBC
-        if (kind[a] == WALL && cell_of[a] >= 0)  // a dynamic boundary particle's own rate
-            rate = wall_density_rate(x, v, m, kind, cell_of, cell_start, cell_end, *phys,
-                                     *grid, a);
+        if (kind[a] == WALL && cell_a >= 0)  // a dynamic boundary particle's own rate
+            rate = wall_density_rate(x, v, m, kind, cell_a, cell_start, cell_end, *phys, G,
+                                     a);
 #endif
         drho[a] = rate;
 #endif
@@ -50,7 +51,6 @@ extern "C" __global__ void compute_density_rate(
         return;
     }
     const Physics P = *phys;
-    const Grid G = *grid;
     // Summation: rho_a = sum_b m_b W_ab, self included (Monaghan 1992).
     REAL rho_sum = m[a] * kernel_w(R(0.0), P.alpha_d);
     REAL rate = R(0.0);
@@ -109,7 +109,7 @@ extern "C" __global__ void compute_density_rate(
         return kind[b] == FLUID;
 #endif
     };
-    sum_pairs(x, a, cell_of[a], G, P, cell_start, cell_end, summed, add_pair);
+    sum_pairs(x, a, cell_a, G, P, cell_start, cell_end, summed, add_pair);
     n_fluid_neighbours[a] = count;
 #if USE_SHIFTING
 #pragma unroll
@@ -128,18 +128,19 @@ __device__ __forceinline__ REAL tait_pressure(REAL rho, const Physics& P) {
 }
 
 extern "C" __global__ void update_density_pressure(
+    const REAL* __restrict__ x,             // input: (n, DIM) positions [m] (their cells)
     REAL* __restrict__ rho,                 // input/output: (n,) densities [kg/m^3]
     REAL* __restrict__ p,                   // output: (n,) pressures [Pa]
     const REAL* __restrict__ drho,          // input: (n,) continuity rate
     const REAL* __restrict__ rho_new,       // input: (n,) summed density (summation)
     const signed char* __restrict__ kind,   // input: (n,)
-    const int* __restrict__ cell_of,        // input: (n,)
     const Physics* __restrict__ phys,       // input
+    const Grid* __restrict__ grid,          // input
     const double* __restrict__ density_step,  // input: () [s], dt/2 after the drift or 0
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
-    if (a >= n || cell_of[a] < 0) return;
+    if (a >= n || cell_of(x, kind, a, *grid) < 0) return;
     const Physics P = *phys;
 #if USE_DBC
     if (kind[a] == WALL) {

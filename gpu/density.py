@@ -20,15 +20,15 @@ def compute_density_pressure(kernels, state, grid_buffer, phys_buffer, density_s
     n = state.n
     blocks = (blocks_for(n),)
     kernels.compute_density_rate(blocks, (THREADS,), (
-        state.x, state.v, state.rho, state.m, state.kind, state.cell_of, state.cell_start,
+        state.x, state.v, state.rho, state.m, state.kind, state.cell_start,
         state.cell_end, phys_buffer, grid_buffer, state.drho, state.optional("rho_new"),
         state.n_fluid_neighbours, state.optional("shift"), np.int32(n)))
-    update_pressure(kernels, state, phys_buffer, density_step)
+    update_pressure(kernels, state, grid_buffer, phys_buffer, density_step)
 
 
-def update_pressure(kernels, state, phys_buffer, density_step) -> None:
+def update_pressure(kernels, state, grid_buffer, phys_buffer, density_step) -> None:
     """rho from the summed density or rho += density_step drho (continuity), then p."""
     n = state.n
     kernels.update_density_pressure((blocks_for(n),), (THREADS,), (
-        state.rho, state.p, state.drho, state.optional("rho_new"), state.kind, state.cell_of,
-        phys_buffer, density_step, np.int32(n)))
+        state.x, state.rho, state.p, state.drho, state.optional("rho_new"), state.kind,
+        phys_buffer, grid_buffer, density_step, np.int32(n)))

@@ -38,7 +38,6 @@ extern "C" __global__ void compute_force(
     const REAL* __restrict__ tangent2,      // input: (n_boundary, DIM) (3D)
     const REAL* __restrict__ spacing,       // input: (n_boundary, 2)
     const signed char* __restrict__ curved, // input: (n_boundary,)
-    const int* __restrict__ cell_of,        // input: (n,)
     const int* __restrict__ cell_start,     // input: (n_cells,)
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const Physics* __restrict__ phys,       // input
@@ -66,7 +65,8 @@ extern "C" __global__ void compute_force(
     int count = 0;
 #endif
     const int kind_a = kind[a];
-    bool active = cell_of[a] >= 0 && kind_a != WALL;
+    const int cell_a = cell_of(x, kind, a, *grid);
+    bool active = cell_a >= 0 && kind_a != WALL;
 #if !USE_BODIES
     active = active && kind_a == FLUID;
 #endif
@@ -198,7 +198,7 @@ extern "C" __global__ void compute_force(
             }
 #endif
         };
-        sum_pairs(x, a, cell_of[a], G, P, cell_start, cell_end, [](int) { return true; },
+        sum_pairs(x, a, cell_a, G, P, cell_start, cell_end, [](int) { return true; },
                   add_pair);
 #if USE_GRAVITY
         if (is_fluid) {
@@ -208,10 +208,10 @@ extern "C" __global__ void compute_force(
 #endif
     }
 #if ONE_PASS && USE_DBC
-    else if (kind_a == WALL && cell_of[a] >= 0) {
+    else if (kind_a == WALL && cell_a >= 0) {
         // a dynamic boundary particle's continuity rate, which compute_density_rate sums
         // otherwise (its own walk: a wall has no force)
-        rate = wall_density_rate(x, v, m, kind, cell_of, cell_start, cell_end, *phys, *grid, a);
+        rate = wall_density_rate(x, v, m, kind, cell_a, cell_start, cell_end, *phys, *grid, a);
     }
 #endif
 #pragma unroll

@@ -25,7 +25,7 @@ def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
         state.x, state.v, state.rho, state.p, state.m, state.kind,
         state.optional("body_id", np.int32), state.optional("frame_id", np.int32),
         state.optional("normal"), state.optional("tangent1"), state.optional("tangent2"),
-        state.optional("spacing"), state.optional("curved", np.int8), state.cell_of,
+        state.optional("spacing"), state.optional("curved", np.int8),
         state.cell_start, state.cell_end, phys_buffer, grid_buffer, state.acc,
         state.optional("contact_acc"), state.visc_max, state.drho,
         state.n_fluid_neighbours, state.optional("rho_start"), np.int32(n)))

@@ -11,9 +11,8 @@ Three kinds of array (`Field.storage`):
   while the gather runs: 45 fewer bytes per particle than 'double' in 3D float32. 'auto',
   the default, takes 'scratch' from SCRATCH_FROM particles up, where memory matters and a
   few more launches do not;
-- RECOMPUTED: the rates an evaluation writes (acc, drho, ...), and the sorted cell_of,
-  which build_table's find_cell_range writes for every row after the gather. Every
-  integrator's evaluation is build_table then the kernels that write them, nothing reads
+- RECOMPUTED: the rates an evaluation writes (acc, drho, ...). Every integrator's
+  evaluation is build_table then the kernels that write them, nothing reads
   them in between (twinsph/driver.py), and those kernels write every row, zero where a
   particle has no sum (walls, bodies, dropped particles): one buffer, never gathered.
   Between the evaluation and the next sort they are in the same sorted order as the
@@ -93,8 +92,8 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
     RECOMPUTED: acc, visc_max, contact_acc (compute_force writes every row);
     drho, n_fluid_neighbours (compute_density_rate, or the one-pass compute_force, writes
     every row), shift and, under summation density, rho_new, the summed density
-    (compute_density_rate writes every row); cell_of (find_cell_range writes every row,
-    from the sorted positions, right after the gather). p stays GATHERED: the
+    (compute_density_rate writes every row). No cell_of: each kernel recomputes a
+    particle's cell from its position (sph.cuh cell_of). p stays GATHERED: the
     kernels read it of fluid particles only, which update_density_pressure rewrites after
     every sort, but state() returns it for every particle, and the p of walls, bodies and
     dropped particles is set once and never recomputed.
@@ -104,9 +103,8 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
     fields = [
         Field("x", dim, real), Field("v", dim, real), Field("rho", 0, real),
         Field("p", 0, real), Field("m", 0, real), Field("kind", 0, np.int8),
-        Field("original_id", 0, np.int32), Field("cell_of", 0, np.int32, RECOMPUTED),
-        Field("drho", 0, real, RECOMPUTED), Field("acc", dim, real, RECOMPUTED),
-        Field("visc_max", 0, real, RECOMPUTED),
+        Field("original_id", 0, np.int32), Field("drho", 0, real, RECOMPUTED),
+        Field("acc", dim, real, RECOMPUTED), Field("visc_max", 0, real, RECOMPUTED),
         Field("n_fluid_neighbours", 0, np.int32, RECOMPUTED),
     ]
     if has_frames:
@@ -212,8 +210,6 @@ def host_column(particles: Particles, name: str, n: int, dim: int) -> np.ndarray
     """The scene-order host array a per-particle field starts from (None: starts at zero)."""
     if name == "original_id":
         return np.arange(n, dtype=np.int32)
-    if name == "cell_of":
-        return np.full(n, -1, np.int32)
     if name in ("x_start", "v_start", "rho_start"):  # as the reference: the initial state
         return getattr(particles, name.removesuffix("_start"))
     if name == "frame_id":

@@ -77,6 +77,29 @@ struct Grid {
     int pad_[2];
 };
 
+// ------------------------------------------------------------------ the cell of a particle
+// hash = (c_x n_y + c_y) n_z + c_z of the cell holding x[i], or -1 outside the grid
+// (reference/table.py cell_hash_of, in float64).
+__device__ __forceinline__ int cell_hash_of(const REAL* __restrict__ x, int i, const Grid& G) {
+    int hash = 0;
+    for (int k = 0; k < DIM; ++k) {
+        double s = ((double)x[i * DIM + k] - G.lo[k]) / G.cell_size[k];
+        if (!(s >= 0.0 && s < (double)G.shape[k])) return -1;  // also catches NaN
+        hash = hash * G.shape[k] + (int)s;
+    }
+    return hash;
+}
+
+// The cell of particle i (reference/table.py's cell_of array): -1 for a lost particle or
+// one outside the grid. Not stored on the device but recomputed from the position by every
+// kernel that needs it (4 bytes a particle fewer to hold): from build_table until the
+// positions next move it is, bit for bit, the cell the table lists the particle under.
+__device__ __forceinline__ int cell_of(const REAL* __restrict__ x,
+                                       const signed char* __restrict__ kind, int i,
+                                       const Grid& G) {
+    return kind[i] == LOST ? -1 : cell_hash_of(x, i, G);
+}
+
 // ------------------------------------------------------------------ kernels (FORMULAS.md 1)
 // W = alpha_d w(q); Wendland w = (1 - q/2)^4 (2q + 1); cubic piecewise in q. Same order of
 // operations as reference/kernels.py, so float64 results agree to the last bit.

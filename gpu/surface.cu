@@ -52,7 +52,6 @@ __device__ __forceinline__ void adjugate_times(REAL b[DIM][DIM], const REAL g[DI
 extern "C" __global__ void find_surface(
     const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
     const signed char* __restrict__ kind,   // input: (n,)
-    const int* __restrict__ cell_of,        // input: (n,) cell hash, -1 outside
     const int* __restrict__ cell_start,     // input: (n_cells,)
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const int* __restrict__ original_id,    // input: (n,) scene index of each sorted row
@@ -66,9 +65,14 @@ extern "C" __global__ void find_surface(
     if (a >= n) return;
     const int scene_a = original_id[a];
     surface[scene_a] = 0;
-    if (kind[a] != FLUID || cell_of[a] < 0) return;
-    const Physics P = *phys;
     const Grid G = *grid;
+    // the cell of a's position now: where an integrator moved the particles after its last
+    // build_table (predictor-corrector, verlet-dualsphysics) the reference walks from the
+    // cell of that table instead, and a particle that crossed into the next cell since may
+    // see a neighbour more or less; after velocity Verlet's steps the two are the same
+    const int cell_a = cell_of(x, kind, a, G);
+    if (kind[a] != FLUID || cell_a < 0) return;
+    const Physics P = *phys;
     const REAL h = P.h;
     const REAL near2 = R(2.0) * h * h;  // (sqrt(2) h)^2
     REAL b_matrix[DIM][DIM];
@@ -81,7 +85,7 @@ extern "C" __global__ void find_surface(
     }
     REAL rab[DIM];
     int centre[3];
-    cell_coords(cell_of[a], G, centre);
+    cell_coords(cell_a, G, centre);
     // step 1: B_a = sum_b V_b (-dW/dr / r) x_ab (x) x_ab and sum_b V_b grad_a W_ab
     for (int c = 0; c < NEIGHBOUR_CELLS; ++c) {
         int cell = neighbour_cell(G, centre, c);

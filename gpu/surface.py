@@ -60,7 +60,7 @@ def find_surface(backend) -> np.ndarray:
     surface = cupy.zeros(state.n, cupy.int8)
     volume = backend.real(float(params.dx) ** int(params.dim))
     kernel((blocks_for(state.n),), (THREADS,), (
-        state.x, state.kind, state.cell_of, state.cell_start, state.cell_end,
+        state.x, state.kind, state.cell_start, state.cell_end,
         state.original_id, backend.phys_buffer, backend.grid_buffer, volume, surface,
         np.int32(state.n)))
     return surface.get()

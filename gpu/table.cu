@@ -1,7 +1,7 @@
 // table.cu: build_table, the poster's GPU method (after the CUDA Samples `particles`:
 // calcHash, sort, reorderDataAndFindCellStart). One kernel per job:
 //   calc_hash        cell hash and sort key per particle (wrap, drop)
-//   (sort)           cupy.argsort of the keys, on the device (gpu/table.py)
+//   (sort)           the keys sorted in place on the device (gpu/table.py)
 //   reorder_data     gather every per-particle array into the sorted order
 //   find_cell_range  first and one-past-last sorted position of each cell
 //   watch            the first fault, by original index
@@ -9,18 +9,6 @@
 // The state stays in sorted order between steps (DualSPHysics style); `original_id` maps a
 // sorted position back to the particle's index in the scene.
 #include "sph.cuh"
-
-// hash = (c_x n_y + c_y) n_z + c_z of the cell holding x, or -1 outside the grid
-// (reference/table.py cell_hash_of, in float64).
-__device__ __forceinline__ int cell_hash_of(const REAL* __restrict__ x, int i, const Grid& G) {
-    int hash = 0;
-    for (int k = 0; k < DIM; ++k) {
-        double s = ((double)x[i * DIM + k] - G.lo[k]) / G.cell_size[k];
-        if (!(s >= 0.0 && s < (double)G.shape[k])) return -1;  // also catches NaN
-        hash = hash * G.shape[k] + (int)s;
-    }
-    return hash;
-}
 
 // The sort order of the cells: the row-major hash itself (morton_bits 0, the default), or
 // their Z-order (Morton) code, the bits of the cell coordinates interleaved, c_x's bit
@@ -124,22 +112,14 @@ extern "C" __global__ void reorder_data(
     }
 }
 
-// The cell of sorted row i, as calc_hash found it before the sort (the same x, bit for
-// bit): -1 for a lost particle or one outside the grid.
-__device__ __forceinline__ int sorted_cell_of(const REAL* __restrict__ x,
-                                              const signed char* __restrict__ kind, int i,
-                                              const Grid& G) {
-    return kind[i] == LOST ? -1 : cell_hash_of(x, i, G);
-}
-
-// cell_of of every sorted row, recomputed here rather than gathered (4 bytes a particle
-// fewer to hold and to move), each cell's range, and the sorted position of each particle.
+// Each cell's range and the sorted position of each particle. The cell of a sorted row is
+// recomputed from its position (sph.cuh cell_of), here and in every kernel after it: the
+// same x, so the same cell that calc_hash found before the sort.
 extern "C" __global__ void find_cell_range(
     const REAL* __restrict__ x,             // input: (n, DIM) sorted positions
     const signed char* __restrict__ kind,   // input: (n,) sorted kinds
     const int* __restrict__ original_id,    // input: (n,) sorted original indices
     const Grid* __restrict__ grid,          // input: the cell grid
-    int* __restrict__ cell_of,              // output: (n,) sorted cell hashes (-1 last)
     int* __restrict__ cell_start,           // output: (n_cells,) first sorted position per cell (-1: empty, preset)
     int* __restrict__ cell_end,             // output: (n_cells,) one past the last
     int* __restrict__ sorted_index,         // output: (n,) sorted position of each original index
@@ -149,11 +129,10 @@ extern "C" __global__ void find_cell_range(
     if (i >= n) return;
     const Grid G = *grid;
     sorted_index[original_id[i]] = i;
-    const int hash = sorted_cell_of(x, kind, i, G);
-    cell_of[i] = hash;
+    const int hash = cell_of(x, kind, i, G);
     if (hash < 0) return;
-    if (i == 0 || sorted_cell_of(x, kind, i - 1, G) != hash) cell_start[hash] = i;
-    if (i == n - 1 || sorted_cell_of(x, kind, i + 1, G) != hash) cell_end[hash] = i + 1;
+    if (i == 0 || cell_of(x, kind, i - 1, G) != hash) cell_start[hash] = i;
+    if (i == n - 1 || cell_of(x, kind, i + 1, G) != hash) cell_end[hash] = i + 1;
 }
 
 extern "C" __global__ void watch(
@@ -161,9 +140,9 @@ extern "C" __global__ void watch(
     const REAL* __restrict__ v,             // input: (n, DIM)
     const REAL* __restrict__ rho,           // input: (n,)
     const signed char* __restrict__ kind,   // input: (n,)
-    const int* __restrict__ cell_of,        // input: (n,)
     const int* __restrict__ original_id,    // input: (n,)
     const Physics* __restrict__ phys,       // input: rho0, density_band
+    const Grid* __restrict__ grid,          // input: the cell grid
     unsigned long long* __restrict__ fault, // input/output: the fault record (atomicMin)
     int n)                                  // input: particle count
 {
@@ -181,19 +160,19 @@ extern "C" __global__ void watch(
             code = DENSITY_OUT_OF_BAND;
         }
     }
-    if (code == NO_FAULT && cell_of[i] < 0) code = LEFT_DOMAIN;
+    if (code == NO_FAULT && cell_of(x, kind, i, *grid) < 0) code = LEFT_DOMAIN;
     if (code != NO_FAULT) record_fault(fault, original_id[i], code);
 }
 
-// Pairs a != b with r_ab < 2h through the table (reference/table.py table_pairs).
+// Pairs a != b with r_ab < 2h through the table (reference/table.py table_pairs); a lies
+// in cell `cell`.
 __device__ __forceinline__ int walk_pairs(
-    const REAL* __restrict__ x, const int* __restrict__ cell_of,
-    const int* __restrict__ cell_start, const int* __restrict__ cell_end,
-    const int* __restrict__ original_id, const Physics& P, const Grid& G, int a,
-    long long* __restrict__ pairs, long long offset) {
+    const REAL* __restrict__ x, int cell_a, const int* __restrict__ cell_start,
+    const int* __restrict__ cell_end, const int* __restrict__ original_id, const Physics& P,
+    const Grid& G, int a, long long* __restrict__ pairs, long long offset) {
     int count = 0;
     int centre[3];
-    cell_coords(cell_of[a], G, centre);
+    cell_coords(cell_a, G, centre);
     REAL rab[DIM];
     for (int c = 0; c < NEIGHBOUR_CELLS; ++c) {
         int cell = neighbour_cell(G, centre, c);
@@ -217,7 +196,7 @@ __device__ __forceinline__ int walk_pairs(
 
 extern "C" __global__ void count_pairs(
     const REAL* __restrict__ x,             // input: (n, DIM)
-    const int* __restrict__ cell_of,        // input: (n,)
+    const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ cell_start,     // input: (n_cells,)
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const int* __restrict__ original_id,    // input: (n,)
@@ -229,14 +208,16 @@ extern "C" __global__ void count_pairs(
     int a = blockIdx.x * blockDim.x + threadIdx.x;
     if (a >= n) return;
     counts[a] = 0;
-    if (cell_of[a] < 0) return;
-    counts[a] = walk_pairs(x, cell_of, cell_start, cell_end, original_id, *phys, *grid, a,
-                           nullptr, 0);
+    const Grid G = *grid;
+    const int cell_a = cell_of(x, kind, a, G);
+    if (cell_a < 0) return;
+    counts[a] = walk_pairs(x, cell_a, cell_start, cell_end, original_id, *phys, G, a, nullptr,
+                           0);
 }
 
 extern "C" __global__ void list_pairs(
     const REAL* __restrict__ x,             // input: (n, DIM)
-    const int* __restrict__ cell_of,        // input: (n,)
+    const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ cell_start,     // input: (n_cells,)
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const int* __restrict__ original_id,    // input: (n,)
@@ -247,6 +228,9 @@ extern "C" __global__ void list_pairs(
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
-    if (a >= n || cell_of[a] < 0) return;
-    walk_pairs(x, cell_of, cell_start, cell_end, original_id, *phys, *grid, a, pairs, first[a]);
+    if (a >= n) return;
+    const Grid G = *grid;
+    const int cell_a = cell_of(x, kind, a, G);
+    if (cell_a < 0) return;
+    walk_pairs(x, cell_a, cell_start, cell_end, original_id, *phys, G, a, pairs, first[a]);
 }

@@ -6,10 +6,11 @@ the key (cell order) * N + original index (so that within a cell particles stand
 ascending original index, the order of the reference's linked lists, and every pair sum adds
 its terms in the reference's order), a gather of the state into that order (the keys alone
 are sorted: each one names its particle, and sorted_index says where that particle is
-stored), and each cell's [start, end) in the sorted arrays, with each sorted row's cell_of
-recomputed from its position there. The cells are sorted in row-major order;
-TWINSPH_CELL_ORDER=morton sorts them along a Z-order curve instead (table.cu
-`cell_order_of`; the hash that the neighbour loops look cells up by stays row-major).
+stored), and each cell's [start, end) in the sorted arrays. The cell of a sorted row is not
+stored: each kernel recomputes it from the position (sph.cuh cell_of). The cells are sorted
+in row-major order; TWINSPH_CELL_ORDER=morton sorts them along a Z-order curve instead
+(table.cu `cell_order_of`; the hash that the neighbour loops look cells up by stays
+row-major).
 Measured on an H100 (benchmarks/NOTES.md, session 6) the Z-order was 2-5% slower in 3D, so
 it is not the default.
 """
@@ -58,10 +59,10 @@ def build_table(kernels, state, grid_buffer, phys_buffer, lost_count, fault, dro
     state.reorder(kernels.reorder_data)
     state.cell_start.data.memset_async(0xFF, state.cell_start.nbytes)  # -1: empty cell
     kernels.find_cell_range(blocks, (THREADS,), (
-        state.x, state.kind, state.original_id, grid_buffer, state.cell_of, state.cell_start,
-        state.cell_end, state.sorted_index, np.int32(n)))
+        state.x, state.kind, state.original_id, grid_buffer, state.cell_start, state.cell_end,
+        state.sorted_index, np.int32(n)))
     kernels.watch(blocks, (THREADS,), (
-        state.x, state.v, state.rho, state.kind, state.cell_of, state.original_id, phys_buffer,
+        state.x, state.v, state.rho, state.kind, state.original_id, phys_buffer, grid_buffer,
         fault, np.int32(n)))
 
 
@@ -72,12 +73,12 @@ def neighbour_pairs(kernels, state, grid_buffer, phys_buffer) -> np.ndarray:
     n = state.n
     counts = cupy.zeros(n, cupy.int64)
     kernels.count_pairs((blocks_for(n),), (THREADS,), (
-        state.x, state.cell_of, state.cell_start, state.cell_end, state.original_id,
+        state.x, state.kind, state.cell_start, state.cell_end, state.original_id,
         phys_buffer, grid_buffer, counts, np.int32(n)))
     first = cupy.cumsum(counts) - counts
     total = int(counts.sum())
     pairs = cupy.zeros((max(total, 1), 2), cupy.int64)
     kernels.list_pairs((blocks_for(n),), (THREADS,), (
-        state.x, state.cell_of, state.cell_start, state.cell_end, state.original_id,
+        state.x, state.kind, state.cell_start, state.cell_end, state.original_id,
         phys_buffer, grid_buffer, first, pairs, np.int32(n)))
     return pairs[:total].get()

@@ -25,9 +25,9 @@ from twinsph.gpu.layout import (
 )
 from twinsph.particles import FLUID
 
-#: The rates an evaluation writes for every particle after each sort, and the cell of each
-#: sorted row (find_cell_range): one buffer each.
-RATES = {"drho", "acc", "visc_max", "n_fluid_neighbours", "contact_acc", "shift", "cell_of"}
+#: The rates an evaluation writes for every particle after each sort: one buffer each. (No
+#: cell_of: the kernels recompute each particle's cell from its position.)
+RATES = {"drho", "acc", "visc_max", "n_fluid_neighbours", "contact_acc", "shift"}
 #: The surface frames, one row per wall or body particle.
 FRAMES = {"normal", "tangent1", "tangent2", "spacing", "curved"}
 
@@ -83,12 +83,12 @@ def test_summation_density_alone_holds_a_summed_density():
 # ('double') or once ('scratch': the scratch is acc's buffer, as wide as the widest gathered
 # row), recomputed ones once, then the sort's 20 (the keys, their double buffer while they
 # sort, sorted_index). 3D float32: gathered x, v 24 + rho, p, m 12 + kind 1 + original_id,
-# frame_id 8 = 45, twice = 90, or 45; drho, acc, visc_max, n_fluid_neighbours, cell_of 28; 20.
+# frame_id 8 = 45, twice = 90, or 45; drho, acc, visc_max, n_fluid_neighbours 24; 20.
 # Each wall particle adds its frame row once: normal, tangent1, tangent2 36 + spacing 8 +
 # curved 1 = 45.
 @pytest.mark.parametrize("dim,real,double,scratch,per_boundary", [
-    (2, np.float32, 118, 81, 25), (2, np.float64, 190, 125, 49),
-    (3, np.float32, 138, 93, 45), (3, np.float64, 230, 149, 89),
+    (2, np.float32, 114, 77, 25), (2, np.float64, 186, 121, 49),
+    (3, np.float32, 134, 89, 45), (3, np.float64, 226, 145, 89),
 ])
 def test_dam_break_bytes_per_particle(dim, real, double, scratch, per_boundary):
     fields = particle_fields(dim, real, has_frames=True, has_bodies=False,
