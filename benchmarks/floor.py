@@ -151,11 +151,12 @@ def scene_counts(target: float, dim: int) -> dict:
 
 
 def dam_break_fields(dim: int, real) -> list:
-    """The device arrays of the dam break (gpu/layout.py `particle_fields`)."""
+    """The device arrays of the dam break (gpu/layout.py `particle_fields`; one mass per
+    kind, so no mass array)."""
     from twinsph.gpu.layout import particle_fields
 
     return particle_fields(dim, real, has_frames=True, has_bodies=False,
-                           integrator="verlet", shifting=False)
+                           integrator="verlet", shifting=False, uniform_mass=True)
 
 
 def field_bytes(dim: int, real) -> dict[str, int]:
@@ -193,18 +194,18 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
         return read, n * 4 + 8 * occupied
     if kernel == "watch":  # original_id only for a faulty particle
         return n * (rb["x"] + rb["v"] + rb["kind"]) + nf * rb["rho"], 0
-    if kernel == "compute_density_rate":  # fluid a and fluid b: x, v, rho, m; kind and x of
-        # all (the cell); drho and the count of every row (zero where there is no sum)
-        fluid_rows = rb["v"] + rb["rho"] + rb["m"]
+    if kernel == "compute_density_rate":  # fluid a and fluid b: x, v, rho; kind and x of all
+        # (the cell); drho and the count of every row (zero where there is no sum)
+        fluid_rows = rb["v"] + rb["rho"]
         return n * (rb["kind"] + rb["x"]) + nf * fluid_rows + 8 * touched, n * (
             rb["drho"] + rb["n_fluid_neighbours"])
     if kernel == "update_density_pressure":
         return n * rb["kind"] + nf * (rb["x"] + rb["rho"] + rb["drho"]), nf * (
             rb["rho"] + rb["p"])
     if kernel == "compute_force":  # x of every candidate; fluid rows; wall frames near fluid
-        fluid_rows = rb["v"] + rb["rho"] + rb["p"] + rb["m"]
+        fluid_rows = rb["v"] + rb["rho"] + rb["p"]
         # a wall's frame row, through its frame_id (gpu/layout.py FRAME)
-        wall_rows = rb["m"] + rb["frame_id"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
+        wall_rows = rb["frame_id"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
         if c["dim"] == 3:  # boundary_strength reads whether the wall is curved, and t2
             wall_rows += rb["curved"] + rb["tangent2"]
         read = n * rb["kind"] + nt * rb["x"] + nf * fluid_rows

@@ -22,7 +22,13 @@ from . import body as body_module
 from . import density as density_module
 from . import force as force_module
 from . import table as table_module
-from .layout import boundary_rows, check_device_memory, gather_mode, particle_fields
+from .layout import (
+    boundary_rows,
+    check_device_memory,
+    gather_mode,
+    kind_masses,
+    particle_fields,
+)
 from .modules import StageKernels, scene_config
 from .physics import as_device_bytes, pack_grid, pack_physics
 from .state import DeviceParticles
@@ -67,24 +73,27 @@ class GpuBackend:
                 f"the domain needs {cells} cells of {self.grid.cell_size.tolist()} m: more than "
                 "the 2^31 a cell hash holds; use a smaller domain"
             )
+        self.kind_masses = kind_masses(particles)
         self.fields = particle_fields(
             particles.dim, self.real, plan.has_frames, plan.has_bodies,
-            params.integrator, params.shifting, params.density_method == "summation")
+            params.integrator, params.shifting, params.density_method == "summation",
+            uniform_mass=self.kind_masses is not None)
         self.gather = gather_mode(particles.n)
         self.memory_needed = check_device_memory(
             particles.n, len(boundary_rows(particles.kind)), cells, self.fields, self.gather,
             self.device)
         self.host_particles = particles.copy()
-        config = scene_config(params, plan, precision)
+        config = scene_config(params, plan, precision, self.kind_masses is not None)
         self.kernels = {stage: StageKernels(stage, config)
                         for stage in ("table", "density", "force", "advect")}
         if plan.has_bodies:
             self.kernels["body"] = StageKernels("body", config)
-        self.phys_buffer = as_device_bytes(pack_physics(params, self.grid.box_length, self.real))
+        self.phys_buffer = as_device_bytes(
+            pack_physics(params, self.grid.box_length, self.real, self.kind_masses))
         self.grid_buffer = as_device_bytes(
             pack_grid(self.grid, table_module.morton_bits(self.grid.shape, particles.n)))
         self.particles = DeviceParticles(particles, self.fields, cells, self.real, self.gather)
-        self.rigid = (body_module.DeviceBodies(particles, bodies, params.gravity)
+        self.rigid = (body_module.DeviceBodies(particles, bodies, params.gravity, self.real)
                       if plan.has_bodies else None)
         self.host_bodies = bodies.copy()
         # [pending, first, time_step calls, calls at the first fault] (sph.cuh FAULT_*)
@@ -206,7 +215,9 @@ class GpuBackend:
         """Host copies of the particles (scene order, float64) and bodies."""
         st = self.particles
         out = self.host_particles.copy()
-        for name in ("x", "v", "rho", "p", "m", "kind", "body_id", "normal", "tangent1",
+        # m is not among them: no kernel writes it (and it lives on the device only where
+        # the masses of a kind differ, gpu/layout.py)
+        for name in ("x", "v", "rho", "p", "kind", "body_id", "normal", "tangent1",
                      "tangent2", "spacing", "curved"):
             if st.has(name):
                 values = st.to_scene_order(name)

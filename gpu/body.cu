@@ -7,9 +7,11 @@
 //                         fixed-shape tree: the sums do not depend on the sort order
 //   move_body             one thread per body, one integrator phase
 //   place_body_particles  r_k = R + Q offset_k, v_k = V + omega x (r_k - R), frames rotated
-//                         (into the frame table's rows, through frame_id)
+//                         (into the members' rows of the frame table)
 // Body particles are found through `members` (original indices, body by body, ascending)
-// and `sorted_index` (the sorted position of each original index, from build_table).
+// and `sorted_index` (the sorted position of each original index, from build_table); their
+// masses and frame-table rows are kept per member (member_mass, member_frame), since they
+// never change.
 #include "sph.cuh"
 #include "rigid.cuh"
 
@@ -22,7 +24,7 @@
 
 extern "C" __global__ void body_force_torque(
     const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
-    const REAL* __restrict__ m,             // input: (n,) masses [kg]
+    const REAL* __restrict__ member_mass,   // input: (n_members,) masses [kg]
     const REAL* __restrict__ acc,           // input: (n, DIM) reaction of the fluid [m/s^2]
     const REAL* __restrict__ contact_acc,   // input: (n, DIM) contact [m/s^2]
     const int* __restrict__ sorted_index,   // input: (n,) sorted position of each original index
@@ -46,8 +48,8 @@ extern "C" __global__ void body_force_torque(
         double arm[3] = {0.0, 0.0, 0.0}, f[3] = {0.0, 0.0, 0.0}, g[3] = {0.0, 0.0, 0.0};
         for (int d = 0; d < DIM; ++d) {
             arm[d] = (double)x[k * DIM + d] - center[b * DIM + d];
-            f[d] = (double)m[k] * (double)acc[k * DIM + d];
-            g[d] = (double)m[k] * (double)contact_acc[k * DIM + d];
+            f[d] = (double)member_mass[j] * (double)acc[k * DIM + d];
+            g[d] = (double)member_mass[j] * (double)contact_acc[k * DIM + d];
             part[d] += f[d];
             part[DIM + d] += g[d];
         }
@@ -191,7 +193,7 @@ extern "C" __global__ void place_body_particles(
     const int* __restrict__ members,        // input: (n_members,) original indices
     const int* __restrict__ member_body,    // input: (n_members,) body of each member
     const int* __restrict__ sorted_index,   // input: (n,) sorted position of each original index
-    const int* __restrict__ frame_id,       // input: (n,) frame-table row of each sorted particle
+    const int* __restrict__ member_frame,   // input: (n_members,) frame-table row of each member
     const double* __restrict__ offset,      // input: (n_members, DIM) body-frame offsets [m]
     const double* __restrict__ offset_normal,    // input: (n_members, DIM)
     const double* __restrict__ offset_tangent1,  // input: (n_members, DIM)
@@ -211,7 +213,7 @@ extern "C" __global__ void place_body_particles(
     if (j >= n_members) return;
     const int b = member_body[j];
     const int k = sorted_index[members[j]];
-    const int f = frame_id[k];  // its row in the frame table (gpu/layout.py FRAME)
+    const int f = member_frame[j];  // its row in the frame table (gpu/layout.py FRAME)
     const double* rot = &rotation[b * 9];
     double w_lab[3];
 #if DIM == 2

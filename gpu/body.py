@@ -12,6 +12,7 @@ import numpy as np
 
 from ..particles import BODY, Bodies, Particles
 from .advect import DRIFT, FORCES_ONLY
+from .layout import boundary_rows
 from .table import THREADS, blocks_for
 
 SUM_THREADS = 256  # body.cu SUM_THREADS
@@ -21,9 +22,10 @@ MOVING_FIELDS = ("center", "velocity", "angle", "quaternion", "omega", "force", 
 
 class DeviceBodies:
     """Rigid-body state on the device (float64) and each body's particles, body by body,
-    in ascending original index (`members`)."""
+    in ascending original index (`members`), with their masses (in the state's precision
+    `real`) and rows of the frame table."""
 
-    def __init__(self, particles: Particles, bodies: Bodies, gravity) -> None:
+    def __init__(self, particles: Particles, bodies: Bodies, gravity, real) -> None:
         import cupy
 
         def dev(a, dtype=np.float64):
@@ -36,6 +38,8 @@ class DeviceBodies:
         member_body = particles.body_id[rows].astype(np.int32)
         self.n_members = len(rows)
         self.members = dev(rows, np.int32)
+        self.member_mass = dev(particles.m[rows], real)
+        self.member_frame = dev(np.searchsorted(boundary_rows(particles.kind), rows), np.int32)
         self.member_body = dev(member_body, np.int32)
         self.member_start = dev(np.searchsorted(member_body, np.arange(self.n + 1)), np.int32)
         self.offset = dev(bodies.offset[rows])
@@ -67,7 +71,8 @@ class DeviceBodies:
 def body_force_torque(kernels, state, rigid) -> None:
     """Sum m_k f_k and m_k (r_k - R) x f_k over each body's particles."""
     kernels.body_force_torque((rigid.n,), (SUM_THREADS,), (
-        state.x, state.m, state.acc, state.contact_acc, state.sorted_index, rigid.members,
+        state.x, rigid.member_mass, state.acc, state.contact_acc, state.sorted_index,
+        rigid.members,
         rigid.member_start, rigid.center, rigid.force, rigid.torque, rigid.contact_force,
         rigid.contact_torque))
 
@@ -95,7 +100,7 @@ def place_body_particles(kernels, state, rigid) -> None:
     """r_k = R + Q offset_k, v_k = V + omega x (r_k - R), frame vectors rotated by Q (the
     bodies' rows of the frame table)."""
     kernels.place_body_particles((blocks_for(rigid.n_members),), (THREADS,), (
-        rigid.members, rigid.member_body, state.sorted_index, state.frame_id, rigid.offset,
+        rigid.members, rigid.member_body, state.sorted_index, rigid.member_frame, rigid.offset,
         rigid.offset_normal, rigid.offset_tangent1, rigid.offset_tangent2, rigid.center,
         rigid.velocity, rigid.omega, rigid.rotation, state.x, state.v, state.normal,
         state.tangent1, state.optional("tangent2"), np.int32(rigid.n_members)))

@@ -41,14 +41,14 @@ __device__ __forceinline__ void add_continuity_pair(
 // distance: its list walk does not). va: particle a's velocity.
 __device__ __forceinline__ REAL wall_continuity_term(
     const REAL* __restrict__ x, const REAL va[DIM], const REAL* __restrict__ m, int a, int b,
-    const REAL* __restrict__ v, const Physics& P, REAL rab[DIM])
+    int kind_b, const REAL* __restrict__ v, const Physics& P, REAL rab[DIM])
 {
     REAL r2 = pair_vector(x, a, b, P, rab);
     REAL f = gradient_factor(sqrt(r2), P.alpha_d, P.h);
     REAL vdotr = R(0.0);
 #pragma unroll
     for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
-    return m[b] * vdotr * f;
+    return particle_mass(m, b, kind_b, P) * vdotr * f;
 }
 
 // The continuity rate of dynamic boundary particle a (Crespo et al. 2007): drho_a/dt =
@@ -67,7 +67,7 @@ __device__ REAL wall_density_rate(
     REAL rate = R(0.0);
     auto add_pair = [&](int b) {
         REAL rab[DIM];
-        rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
+        rate += wall_continuity_term(x, va, m, a, b, FLUID, v, P, rab);
     };
     sum_pairs(x, a, cell_a, G, P, cell_start, cell_end,
               [&](int b) { return kind[b] == FLUID; }, add_pair);

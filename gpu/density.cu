@@ -14,7 +14,7 @@ extern "C" __global__ void compute_density_rate(
     const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
     const REAL* __restrict__ v,             // input: (n, DIM) velocities [m/s]
     const REAL* __restrict__ rho,           // input: (n,) densities [kg/m^3]
-    const REAL* __restrict__ m,             // input: (n,) masses [kg]
+    const REAL* __restrict__ m,             // input: (n,) masses [kg] (not UNIFORM_MASS)
     const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ cell_start,     // input: (n_cells,)
     const int* __restrict__ cell_end,       // input: (n_cells,)
@@ -52,7 +52,7 @@ extern "C" __global__ void compute_density_rate(
     }
     const Physics P = *phys;
     // Summation: rho_a = sum_b m_b W_ab, self included (Monaghan 1992).
-    REAL rho_sum = m[a] * kernel_w(R(0.0), P.alpha_d);
+    REAL rho_sum = particle_mass(m, a, FLUID, P) * kernel_w(R(0.0), P.alpha_d);
     REAL rate = R(0.0);
     int count = 0;
     REAL gradient_c[DIM];
@@ -69,27 +69,28 @@ extern "C" __global__ void compute_density_rate(
         if (kind[b] == WALL) {
             // a dynamic boundary particle: in the continuity sum as a particle at rest (no
             // diffusion with it, not a fluid neighbour)
-            rate += wall_continuity_term(x, va, m, a, b, v, P, rab);
+            rate += wall_continuity_term(x, va, m, a, b, WALL, v, P, rab);
             return;
         }
 #endif
         REAL r2 = pair_vector(x, a, b, P, rab);
         REAL r = sqrt(r2);
         REAL q = r / P.h;
+        const REAL m_b = particle_mass(m, b, FLUID, P);
         ++count;
 #if USE_SHIFTING
         {
             // sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4 (Sun et al. 2017)
             REAL ratio = kernel_w(q, P.alpha_d) / P.w_dx;
             REAL ratio2 = ratio * ratio;  // ratio**4 by squaring, as Numba computes it
-            REAL weight = (m[b] / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
+            REAL weight = (m_b / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
                           gradient_factor(r, P.alpha_d, P.h);
 #pragma unroll
             for (int k = 0; k < DIM; ++k) gradient_c[k] += weight * rab[k];
         }
 #endif
 #if SUMMATION
-        rho_sum += m[b] * kernel_w(q, P.alpha_d);
+        rho_sum += m_b * kernel_w(q, P.alpha_d);
 #else
         // grad_a W_ab = f r_ab
         REAL f = gradient_factor(r, P.alpha_d, P.h);
@@ -97,7 +98,7 @@ extern "C" __global__ void compute_density_rate(
         REAL vdotr = R(0.0);
 #pragma unroll
         for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
-        add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b], rab, P);
+        add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho[b], rho_a, rho[b], rab, P);
 #endif
     };
     // fluid neighbours and (USE_DBC) wall particles; walls without DBC and bodies act

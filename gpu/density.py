@@ -20,7 +20,7 @@ def compute_density_pressure(kernels, state, grid_buffer, phys_buffer, density_s
     n = state.n
     blocks = (blocks_for(n),)
     kernels.compute_density_rate(blocks, (THREADS,), (
-        state.x, state.v, state.rho, state.m, state.kind, state.cell_start,
+        state.x, state.v, state.rho, state.optional("m"), state.kind, state.cell_start,
         state.cell_end, phys_buffer, grid_buffer, state.drho, state.optional("rho_new"),
         state.n_fluid_neighbours, state.optional("shift"), np.int32(n)))
     update_pressure(kernels, state, grid_buffer, phys_buffer, density_step)

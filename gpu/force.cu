@@ -29,7 +29,7 @@ extern "C" __global__ void compute_force(
     const REAL* __restrict__ v,             // input: (n, DIM) velocities [m/s]
     const REAL* __restrict__ rho,           // input: (n,) densities [kg/m^3]
     const REAL* __restrict__ p,             // input: (n,) pressures [Pa]
-    const REAL* __restrict__ m,             // input: (n,) masses [kg]
+    const REAL* __restrict__ m,             // input: (n,) masses [kg] (not UNIFORM_MASS)
     const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ body_id,        // input: (n,) body of each body particle (USE_BODIES)
     const int* __restrict__ frame_id,       // input: (n,) frame-table row of each wall/body particle, -1 fluid (USE_WALLS/BODIES)
@@ -76,7 +76,7 @@ extern "C" __global__ void compute_force(
         const REAL h = P.h;
         const bool is_fluid = kind_a == FLUID;
         const REAL rho_a = rho[a];
-        const REAL m_a = m[a];
+        const REAL m_a = particle_mass(m, a, kind_a, P);
         const REAL pa_rho2 = p[a] / (rho_a * rho_a);
         REAL va[DIM];
 #pragma unroll
@@ -90,6 +90,7 @@ extern "C" __global__ void compute_force(
             REAL rab[DIM];
             const REAL r2 = pair_vector(x, a, b, P, rab);
             const int kind_b = kind[b];
+            const REAL m_b = particle_mass(m, b, kind_b, P);
             bool pressure_pair = kind_b == FLUID;
 #if USE_DBC
             // a dynamic boundary particle is a pressure neighbour like a fluid one, at
@@ -107,16 +108,16 @@ extern "C" __global__ void compute_force(
                 if (kind_b == WALL) {
                     // a dynamic boundary particle: the continuity term alone, as in
                     // compute_density_rate (continuity.cuh wall_continuity_term)
-                    rate += m[b] * vdotr * f;
+                    rate += m_b * vdotr * f;
                 } else
 #endif
                 {
                     ++count;
 #if DELTA_LAGGED
-                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b],
+                    add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho[b],
                                         rho_previous[a], rho_previous[b], rab, P);
 #else
-                    add_continuity_pair(rate, vdotr, f, m[b], rho_a, rho[b], rho_a, rho[b],
+                    add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho[b], rho_a, rho[b],
                                         rab, P);
 #endif
                 }
@@ -128,12 +129,12 @@ extern "C" __global__ void compute_force(
 #if USE_ARTIFICIAL_VISCOSITY
                 if (vdotr < R(0.0)) coeff += -P.alpha * P.c0 * mu / (R(0.5) * (rho_a + rho[b]));
 #endif
-                REAL scale = -m[b] * coeff * f;
+                REAL scale = -m_b * coeff * f;
 #pragma unroll
                 for (int k = 0; k < DIM; ++k) acc_a[k] += scale * rab[k];
 #if USE_LAMINAR_VISCOSITY
                 // Morris et al. (1997), Lo & Shao (2002): r_ab . grad W = f r^2
-                REAL lam = m[b] * R(4.0) * P.nu * f * r2 / ((rho_a + rho[b]) * (r2 + P.eta2));
+                REAL lam = m_b * R(4.0) * P.nu * f * r2 / ((rho_a + rho[b]) * (r2 + P.eta2));
 #pragma unroll
                 for (int k = 0; k < DIM; ++k) acc_a[k] += lam * (va[k] - v[b * DIM + k]);
 #endif
@@ -153,7 +154,7 @@ extern "C" __global__ void compute_force(
                                                       tangent2, spacing, curved, h,
                                                       P.beta_wall);
                     if (strength != R(0.0)) {
-                        REAL scale = m[b] / (m_a + m[b]) * strength;
+                        REAL scale = m_b / (m_a + m_b) * strength;
 #pragma unroll
                         for (int k = 0; k < DIM; ++k)
                             acc_a[k] += scale * normal[frame_b * DIM + k];
@@ -169,7 +170,7 @@ extern "C" __global__ void compute_force(
                 REAL strength = boundary_strength(rba, frame_a, normal, tangent1, tangent2,
                                                   spacing, curved, h, P.beta_wall);
                 if (strength != R(0.0)) {
-                    REAL scale = m[b] / (m[b] + m_a) * strength;
+                    REAL scale = m_b / (m_b + m_a) * strength;
 #pragma unroll
                     for (int k = 0; k < DIM; ++k) acc_a[k] -= scale * normal[frame_a * DIM + k];
                 }
@@ -182,7 +183,7 @@ extern "C" __global__ void compute_force(
                 const int frame_b = frame_id[b];
                 REAL push = boundary_strength(rab, frame_b, normal, tangent1, tangent2,
                                               spacing, curved, h, P.beta_wall);
-                REAL scale = m[b] / (m_a + m[b]);
+                REAL scale = m_b / (m_a + m_b);
 #pragma unroll
                 for (int k = 0; k < DIM; ++k)
                     contact_a[k] += scale * push * normal[frame_b * DIM + k];

@@ -22,7 +22,7 @@ def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
     DELTA_LAGGED, the diffusion from rho_start, rho^{n-1})."""
     n = state.n
     kernels.compute_force((blocks_for(n, FORCE_THREADS),), (FORCE_THREADS,), (
-        state.x, state.v, state.rho, state.p, state.m, state.kind,
+        state.x, state.v, state.rho, state.p, state.optional("m"), state.kind,
         state.optional("body_id", np.int32), state.optional("frame_id", np.int32),
         state.optional("normal"), state.optional("tangent1"), state.optional("tangent2"),
         state.optional("spacing"), state.optional("curved", np.int8),

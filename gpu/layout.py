@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..particles import BODY, WALL, Particles
+from ..particles import BODY, FLUID, LOST, WALL, Particles
 
 #: Bytes per particle the sort and the table add beyond the particle arrays: the sort key
 #: (int64, sorted in place), the sort's double buffer of it (int64, while it sorts) and the
@@ -82,9 +82,29 @@ class Field:
         return max(1, self.columns) * np.dtype(self.dtype).itemsize
 
 
+def kind_masses(particles: Particles) -> tuple[float, float, float] | None:
+    """The one particle mass of the fluid, the walls and the bodies (0 for a kind the scene
+    has none of), or None if the particles of some kind differ in mass (bodies of two
+    densities, say). A dropped (LOST) particle was fluid."""
+    kind = np.where(particles.kind == LOST, FLUID, particles.kind)
+    masses = []
+    for k in (FLUID, WALL, BODY):
+        values = np.unique(particles.m[kind == k])
+        if len(values) > 1:
+            return None
+        masses.append(float(values[0]) if len(values) else 0.0)
+    return tuple(masses)
+
+
 def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
-                    integrator: str, shifting: bool, summation: bool = False) -> list[Field]:
+                    integrator: str, shifting: bool, summation: bool = False,
+                    uniform_mass: bool = False) -> list[Field]:
     """The device arrays of a scene's particles.
+
+    m, the masses, only where some kind's particles differ in mass (not `uniform_mass`,
+    `kind_masses` None): else the kernels take each kind's one mass from the Physics
+    constants (sph.cuh particle_mass). No kernel writes m, so read-outs take it from the
+    host's copy of the scene.
 
     x_start, v_start, rho_start: the step's start (predictor-corrector); v_start and
     rho_start alone hold v^{n-1} and rho^{n-1} for 'verlet-dualsphysics'.
@@ -102,11 +122,13 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
     through the gathered frame_id."""
     fields = [
         Field("x", dim, real), Field("v", dim, real), Field("rho", 0, real),
-        Field("p", 0, real), Field("m", 0, real), Field("kind", 0, np.int8),
+        Field("p", 0, real), Field("kind", 0, np.int8),
         Field("original_id", 0, np.int32), Field("drho", 0, real, RECOMPUTED),
         Field("acc", dim, real, RECOMPUTED), Field("visc_max", 0, real, RECOMPUTED),
         Field("n_fluid_neighbours", 0, np.int32, RECOMPUTED),
     ]
+    if not uniform_mass:
+        fields.append(Field("m", 0, real))
     if has_frames:
         fields += [Field("frame_id", 0, np.int32),
                    Field("normal", dim, real, FRAME), Field("tangent1", dim, real, FRAME),

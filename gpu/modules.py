@@ -37,10 +37,11 @@ KERNELS = {
 STAGE_DEFINES = {
     "table": ("DIM", "PERIODIC_MASK"),
     "density": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "SUMMATION", "USE_DELTA",
-                "DELTA_HYDROSTATIC", "USE_SHIFTING", "USE_DBC", "PAIR_BATCH"),
+                "DELTA_HYDROSTATIC", "USE_SHIFTING", "USE_DBC", "PAIR_BATCH", "UNIFORM_MASS"),
     "force": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
               "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY", "ONE_PASS",
-              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC", "PAIR_BATCH"),
+              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC", "PAIR_BATCH",
+              "UNIFORM_MASS"),
     "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
                "VERLET_DUALSPHYSICS", "USE_BODIES", "USE_LAMINAR_VISCOSITY", "USE_DBC"),
     "body": ("DIM",),
@@ -96,9 +97,10 @@ def pair_batch() -> int:
     return int(value)
 
 
-def scene_config(params, plan, precision: str) -> SceneConfig:
+def scene_config(params, plan, precision: str, uniform_mass: bool = False) -> SceneConfig:
     """The switches of a scene: dimension, kernel, density method and terms, wall model,
-    periodic axes, integrator, settling damping."""
+    periodic axes, integrator, settling damping, and whether each kind of particle has one
+    mass (gpu/layout.py `kind_masses`)."""
     periodic_mask = 0
     for axis in params.periodic:
         periodic_mask |= 1 << axis
@@ -128,6 +130,7 @@ def scene_config(params, plan, precision: str) -> SceneConfig:
         "DELTA_LAGGED": int(plan.one_pass and continuity and params.delta > 0
                             and params.delta_lagged),
         "PAIR_BATCH": pair_batch(),
+        "UNIFORM_MASS": int(uniform_mass),
     }
     return SceneConfig(precision, tuple(sorted(defines.items())))
 

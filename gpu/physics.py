@@ -17,6 +17,7 @@ from ..scene import Parameters
 PHYSICS_SCALARS = (
     "h", "alpha_d", "support2", "rho0", "c0", "gamma", "B", "p_background", "alpha", "nu",
     "diffusion", "eta2", "beta_wall", "density_band", "shift_coefficient", "w_dx",
+    "mass_fluid", "mass_wall", "mass_body",
 )
 
 GRID_DTYPE = np.dtype([
@@ -57,8 +58,11 @@ def kernel_w(kernel: str, q: float, alpha_d: float) -> float:
     return alpha_d * 0.25 * s * s * s
 
 
-def pack_physics(params: Parameters, box_length: np.ndarray, real) -> np.ndarray:
-    """`struct Physics` as a (1,) structured array in precision `real`."""
+def pack_physics(params: Parameters, box_length: np.ndarray, real,
+                 kind_masses: tuple[float, float, float] | None = None) -> np.ndarray:
+    """`struct Physics` as a (1,) structured array in precision `real`; kind_masses: the
+    one particle mass of the fluid, the walls and the bodies (gpu/layout.py `kind_masses`;
+    None, zeros: the kernels read each particle's own)."""
     h = params.h
     alpha_d = kernel_norm(params.kernel, params.dim, h)
     u_ref = getattr(params, "u_ref", 0.0)
@@ -80,6 +84,8 @@ def pack_physics(params: Parameters, box_length: np.ndarray, real) -> np.ndarray
         "shift_coefficient": params.cfl * (u_ref / params.c0) * (2.0 * params.h) ** 2,
         "w_dx": kernel_w(params.kernel, params.dx / params.h, alpha_d),
     }
+    masses = kind_masses if kind_masses is not None else (0.0, 0.0, 0.0)
+    values.update(zip(("mass_fluid", "mass_wall", "mass_body"), masses, strict=True))
     out = np.zeros(1, physics_dtype(real))
     for name, value in values.items():
         out[name] = value

@@ -60,6 +60,9 @@ struct Physics {
     REAL density_band;     // largest allowed |rho/rho0 - 1|
     REAL shift_coefficient;  // CFL Ma (2h)^2, Sun et al. (2017) [m^2]
     REAL w_dx;             // W(dx) [1/m^d]
+    REAL mass_fluid;       // the particle mass of each kind [kg] (UNIFORM_MASS; else 0)
+    REAL mass_wall;
+    REAL mass_body;
     REAL gravity[3];       // [m/s^2]
     REAL box_length[3];    // domain extent per axis (periodic images) [m]
 };
@@ -98,6 +101,19 @@ __device__ __forceinline__ int cell_of(const REAL* __restrict__ x,
                                        const signed char* __restrict__ kind, int i,
                                        const Grid& G) {
     return kind[i] == LOST ? -1 : cell_hash_of(x, i, G);
+}
+
+// The mass of particle i, of kind kind_i. Where all particles of a kind have one mass
+// (UNIFORM_MASS: the scenes of twinsph.cases, and any with at most one body density) it is
+// the kind's, from Physics: no mass array to hold and gather (4 bytes a particle fewer) and
+// 4 bytes fewer to read per neighbour. Otherwise the particle's own, m[i].
+__device__ __forceinline__ REAL particle_mass(const REAL* __restrict__ m, int i, int kind_i,
+                                              const Physics& P) {
+#if UNIFORM_MASS
+    return kind_i == WALL ? P.mass_wall : (kind_i == BODY ? P.mass_body : P.mass_fluid);
+#else
+    return m[i];
+#endif
 }
 
 // ------------------------------------------------------------------ kernels (FORMULAS.md 1)

@@ -559,6 +559,7 @@ def main(argv: list[str]) -> int:
         return 2
     install()
     sys.argv = argv[1:]
+    sys.path.insert(0, os.getcwd())  # as `python -m` does: the benchmarks package, say
     runpy.run_module(argv[1], run_name="__main__", alter_sys=True)
     return 0
 

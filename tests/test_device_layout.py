@@ -82,17 +82,18 @@ def test_summation_density_alone_holds_a_summed_density():
 # The dam break (walls, no body, velocity Verlet), bytes per particle: gathered arrays twice
 # ('double') or once ('scratch': the scratch is acc's buffer, as wide as the widest gathered
 # row), recomputed ones once, then the sort's 20 (the keys, their double buffer while they
-# sort, sorted_index). 3D float32: gathered x, v 24 + rho, p, m 12 + kind 1 + original_id,
-# frame_id 8 = 45, twice = 90, or 45; drho, acc, visc_max, n_fluid_neighbours 24; 20.
+# sort, sorted_index). 3D float32: gathered x, v 24 + rho, p 8 + kind 1 + original_id,
+# frame_id 8 = 41 (one mass per kind: no m), twice = 82, or 41; drho, acc, visc_max,
+# n_fluid_neighbours 24; 20.
 # Each wall particle adds its frame row once: normal, tangent1, tangent2 36 + spacing 8 +
 # curved 1 = 45.
 @pytest.mark.parametrize("dim,real,double,scratch,per_boundary", [
-    (2, np.float32, 114, 77, 25), (2, np.float64, 186, 121, 49),
-    (3, np.float32, 134, 89, 45), (3, np.float64, 226, 145, 89),
+    (2, np.float32, 106, 73, 25), (2, np.float64, 170, 113, 49),
+    (3, np.float32, 126, 85, 45), (3, np.float64, 210, 137, 89),
 ])
 def test_dam_break_bytes_per_particle(dim, real, double, scratch, per_boundary):
     fields = particle_fields(dim, real, has_frames=True, has_bodies=False,
-                             integrator="verlet", shifting=False)
+                             integrator="verlet", shifting=False, uniform_mass=True)
     assert bytes_per_particle(fields, "double") == double
     assert bytes_per_particle(fields, "scratch") == scratch
     assert bytes_per_boundary_particle(fields) == per_boundary
@@ -165,3 +166,42 @@ def test_dynamic_boundary_walls_compile_without_the_wall_force_or_frames(monkeyp
     monkeypatch.setenv("TWINSPH_PAIR_BATCH", "65")
     with pytest.raises(ValueError, match="TWINSPH_PAIR_BATCH='65'"):
         scene_config(params, plan, "float32")
+
+
+def test_one_mass_per_kind_leaves_the_mass_array_out():
+    """The cases have one particle mass per kind: the kernels take it from the Physics
+    constants (UNIFORM_MASS) and the device holds no m. Two bodies of different density
+    give two body masses: then m is a gathered array as before."""
+    from twinsph import Scene, cases
+    from twinsph.gpu.layout import kind_masses
+    from twinsph.gpu.modules import scene_config
+    from twinsph.gpu.physics import pack_physics
+    from twinsph.particles import BODY, LOST, WALL
+    from twinsph.plan import make_plan
+
+    scene = cases.get("dam-break-body", 2, dx=0.0146)
+    params = scene.resolve()
+    particles, _ = build_particles(scene, params)
+    masses = kind_masses(particles)
+    assert masses is not None
+    for k, mass in zip((FLUID, WALL, BODY), masses, strict=True):
+        assert np.all(particles.m[particles.kind == k] == mass)
+    particles.kind[0] = LOST  # a dropped fluid particle keeps the fluid's mass
+    assert kind_masses(particles) == masses
+    plan = make_plan(params, particles)
+    assert "-DUNIFORM_MASS=1" in scene_config(params, plan, "float32", True).options("force")
+    assert "-DUNIFORM_MASS=0" in scene_config(params, plan, "float32").options("density")
+    packed = pack_physics(params, np.ones(2), np.float64, masses)
+    assert (packed["mass_fluid"][0], packed["mass_wall"][0], packed["mass_body"][0]) == masses
+    names = {f.name for f in particle_fields(2, np.float32, True, True, "verlet", False,
+                                             uniform_mass=True)}
+    assert "m" not in names
+    assert "m" in {f.name for f in particle_fields(2, np.float32, True, True, "verlet", False)}
+
+    two = Scene(dim=2, dx=0.02)
+    two.add_fluid_box((0.0, 0.0), (0.4, 0.2))
+    two.add_tank((0.0, 0.0), (1.0, 0.6))
+    two.add_body("rectangle", (0.6, 0.4), (0.1, 0.1), density=500.0)
+    two.add_body("rectangle", (0.8, 0.4), (0.1, 0.1), density=800.0)
+    particles, _ = build_particles(two, two.resolve())
+    assert kind_masses(particles) is None

@@ -169,6 +169,23 @@ def test_stages_match_reference_when_sphere_is_half_in_water_3d():
     assert np.linalg.norm(sim.backend.bodies.force[0]) > 0.01 * weight
 
 
+def test_stages_match_reference_with_two_bodies_of_different_particle_masses():
+    """Two bodies of different density: their particles differ in mass, so the kernels read
+    each particle's own (a mass array, UNIFORM_MASS off) and the body sums each member's."""
+    from twinsph import Scene
+
+    scene = Scene(dim=2, dx=0.02)
+    scene.add_fluid_box((0.0, 0.0), (1.0, 0.4))
+    scene.add_tank((0.0, 0.0), (1.0, 0.6))
+    scene.add_body("rectangle", (0.3, 0.3), (0.12, 0.08), density=500.0)
+    scene.add_body("rectangle", (0.7, 0.3), (0.12, 0.08), density=1800.0)
+    sim = Simulation(scene, backend="reference")
+    sim.run(1e9, max_steps=30, progress=False)
+    assert gpu_backend_from(sim).kind_masses is None
+    errors = compare_stages(sim)
+    assert errors["force"] <= BODY_RTOL
+
+
 def test_periodic_stages_match_reference_taylor_green_2d():
     """Minimum image and wrapped cells: the periodic vortex after a few steps."""
     sim = Simulation(cases.get("taylor-green", 2, dx=0.04), backend="reference")
