@@ -152,11 +152,12 @@ def scene_counts(target: float, dim: int) -> dict:
 
 def dam_break_fields(dim: int, real) -> list:
     """The device arrays of the dam break (gpu/layout.py `particle_fields`; one mass per
-    kind, so no mass array)."""
+    kind and the walls one run of scene indices, so no mass or frame_id array)."""
     from twinsph.gpu.layout import particle_fields
 
     return particle_fields(dim, real, has_frames=True, has_bodies=False,
-                           integrator="verlet", shifting=False, uniform_mass=True)
+                           integrator="verlet", shifting=False, uniform_mass=True,
+                           frames_by_id=True)
 
 
 def field_bytes(dim: int, real) -> dict[str, int]:
@@ -204,8 +205,8 @@ def kernel_traffic(kernel: str, c: dict, rb: dict[str, int]) -> tuple[int, int]:
             rb["rho"] + rb["p"])
     if kernel == "compute_force":  # x of every candidate; fluid rows; wall frames near fluid
         fluid_rows = rb["v"] + rb["rho"] + rb["p"]
-        # a wall's frame row, through its frame_id (gpu/layout.py FRAME)
-        wall_rows = rb["frame_id"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
+        # a wall's frame row, at its original_id less the first wall's (gpu/layout.py FRAME)
+        wall_rows = rb["original_id"] + rb["normal"] + rb["tangent1"] + rb["spacing"]
         if c["dim"] == 3:  # boundary_strength reads whether the wall is curved, and t2
             wall_rows += rb["curved"] + rb["tangent2"]
         read = n * rb["kind"] + nt * rb["x"] + nf * fluid_rows

@@ -25,6 +25,7 @@ from . import table as table_module
 from .layout import (
     boundary_rows,
     check_device_memory,
+    first_boundary_id,
     gather_mode,
     kind_masses,
     particle_fields,
@@ -74,16 +75,18 @@ class GpuBackend:
                 "the 2^31 a cell hash holds; use a smaller domain"
             )
         self.kind_masses = kind_masses(particles)
+        frames_by_id = first_boundary_id(particles.kind) is not None
         self.fields = particle_fields(
             particles.dim, self.real, plan.has_frames, plan.has_bodies,
             params.integrator, params.shifting, params.density_method == "summation",
-            uniform_mass=self.kind_masses is not None)
+            uniform_mass=self.kind_masses is not None, frames_by_id=frames_by_id)
         self.gather = gather_mode(particles.n)
         self.memory_needed = check_device_memory(
             particles.n, len(boundary_rows(particles.kind)), cells, self.fields, self.gather,
             self.device)
         self.host_particles = particles.copy()
-        config = scene_config(params, plan, precision, self.kind_masses is not None)
+        config = scene_config(params, plan, precision, self.kind_masses is not None,
+                              frames_by_id)
         self.kernels = {stage: StageKernels(stage, config)
                         for stage in ("table", "density", "force", "advect")}
         if plan.has_bodies:

@@ -22,7 +22,7 @@ extern "C" __global__ void compute_density_rate(
     const Grid* __restrict__ grid,          // input
     REAL* __restrict__ drho,                // output: (n,) continuity rate [kg/m^3/s] (continuity), every row
     REAL* __restrict__ rho_new,             // output: (n,) summed density (summation)
-    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours in the support, every row
+    short* __restrict__ n_fluid_neighbours, // output: (n,) fluid neighbours in the support, every row
     REAL* __restrict__ shift,               // output: (n, DIM) particle shift [m] (USE_SHIFTING), every row
     int n)                                  // input: particle count
 {
@@ -111,7 +111,7 @@ extern "C" __global__ void compute_density_rate(
 #endif
     };
     sum_pairs(x, a, cell_a, G, P, cell_start, cell_end, summed, add_pair);
-    n_fluid_neighbours[a] = count;
+    n_fluid_neighbours[a] = (short)count;
 #if USE_SHIFTING
 #pragma unroll
     for (int k = 0; k < DIM; ++k) shift[a * DIM + k] = -P.shift_coefficient * gradient_c[k];

@@ -8,7 +8,7 @@
 //   Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2) if v_ab . r_ab < 0
 // Body particle k: the reaction of the fluid in `acc`, walls and other bodies in `contact_acc`.
 // The surface frames (normal, tangents, spacing, curved) are rows of the frame table, one per
-// wall or body particle, found through frame_id (gpu/layout.py FRAME).
+// wall or body particle, found through frame_row (sph.cuh, gpu/layout.py FRAME).
 // Defines: USE_WALLS, USE_BODIES, USE_ARTIFICIAL_VISCOSITY, USE_LAMINAR_VISCOSITY,
 // USE_GRAVITY; a scene without walls or bodies carries no boundary code at all.
 // ONE_PASS (integrator 'verlet-dualsphysics'): the same pass also sums the continuity rate
@@ -32,7 +32,9 @@ extern "C" __global__ void compute_force(
     const REAL* __restrict__ m,             // input: (n,) masses [kg] (not UNIFORM_MASS)
     const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ body_id,        // input: (n,) body of each body particle (USE_BODIES)
-    const int* __restrict__ frame_id,       // input: (n,) frame-table row of each wall/body particle, -1 fluid (USE_WALLS/BODIES)
+    const int* __restrict__ frame_id,       // input: (n,) frame-table row of each wall/body particle, -1 fluid (USE_WALLS/BODIES, not FRAME_BY_ID)
+    const int* __restrict__ original_id,    // input: (n,) scene index of each sorted row (FRAME_BY_ID)
+    int first_boundary,                     // input: scene index of the first wall or body particle (FRAME_BY_ID)
     const REAL* __restrict__ normal,        // input: (n_boundary, DIM) boundary normals, frame-table rows
     const REAL* __restrict__ tangent1,      // input: (n_boundary, DIM)
     const REAL* __restrict__ tangent2,      // input: (n_boundary, DIM) (3D)
@@ -46,7 +48,7 @@ extern "C" __global__ void compute_force(
     REAL* __restrict__ contact_acc,         // output: (n, DIM) body contact [m/s^2] (USE_BODIES), every row
     REAL* __restrict__ visc_max,            // output: (n,) max_b |mu_ab| [m/s], every row
     REAL* __restrict__ drho,                // output: (n,) continuity rate (ONE_PASS), every row
-    int* __restrict__ n_fluid_neighbours,   // output: (n,) fluid neighbours (ONE_PASS), every row
+    short* __restrict__ n_fluid_neighbours, // output: (n,) fluid neighbours (ONE_PASS), every row
     const REAL* __restrict__ rho_previous,  // input: (n,) rho^{n-1} (DELTA_LAGGED)
     int n)                                  // input: particle count
 {
@@ -83,7 +85,8 @@ extern "C" __global__ void compute_force(
         for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
 #if USE_BODIES
         const int body_a = body_id[a];
-        const int frame_a = is_fluid ? -1 : frame_id[a];  // a body particle's frame row
+        // a body particle's frame row
+        const int frame_a = is_fluid ? -1 : frame_row(frame_id, original_id, first_boundary, a);
 #endif
         // One pair inside the support: b, the neighbour (sorted row).
         auto add_pair = [&](int b) {
@@ -149,7 +152,7 @@ extern "C" __global__ void compute_force(
                 boundary = boundary || kind_b == BODY;
 #endif
                 if (boundary) {
-                    const int frame_b = frame_id[b];
+                    const int frame_b = frame_row(frame_id, original_id, first_boundary, b);
                     REAL strength = boundary_strength(rab, frame_b, normal, tangent1,
                                                       tangent2, spacing, curved, h,
                                                       P.beta_wall);
@@ -180,7 +183,7 @@ extern "C" __global__ void compute_force(
 #endif
                 (kind_b == BODY && body_id[b] != body_a)) {
                 // body-wall and body-body contact, the same law both ways
-                const int frame_b = frame_id[b];
+                const int frame_b = frame_row(frame_id, original_id, first_boundary, b);
                 REAL push = boundary_strength(rab, frame_b, normal, tangent1, tangent2,
                                               spacing, curved, h, P.beta_wall);
                 REAL scale = m_b / (m_a + m_b);
@@ -227,6 +230,6 @@ extern "C" __global__ void compute_force(
     // every row, zero where the particle has no fluid neighbour sum (walls, bodies, dropped
     // particles): drho and n_fluid_neighbours have one buffer, not gathered (gpu/layout.py)
     drho[a] = rate;
-    n_fluid_neighbours[a] = count;
+    n_fluid_neighbours[a] = (short)count;
 #endif
 }

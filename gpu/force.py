@@ -24,6 +24,7 @@ def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
     kernels.compute_force((blocks_for(n, FORCE_THREADS),), (FORCE_THREADS,), (
         state.x, state.v, state.rho, state.p, state.optional("m"), state.kind,
         state.optional("body_id", np.int32), state.optional("frame_id", np.int32),
+        state.original_id, np.int32(state.first_boundary),
         state.optional("normal"), state.optional("tangent1"), state.optional("tangent2"),
         state.optional("spacing"), state.optional("curved", np.int8),
         state.cell_start, state.cell_end, phys_buffer, grid_buffer, state.acc,

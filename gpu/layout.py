@@ -20,8 +20,10 @@ Three kinds of array (`Field.storage`):
 - FRAME: the surface frames of the Monaghan (2005) boundary force (normal, tangents,
   spacing, curved), which only walls and bodies have: one row per boundary particle, in
   the scene's order of the boundary particles, allocated once and never gathered. A
-  kernel reaches the frame of the particle in sorted row k through the gathered
-  `frame_id[k]` (-1 for fluid). Walls never change theirs; place_body_particles
+  kernel reaches the frame of the particle in sorted row k at original_id[k] less the
+  scene index of the first boundary particle, where those are one run of indices (the
+  scenes twinsph.geometry builds), else through the gathered `frame_id[k]` (-1 for
+  fluid). Walls never change theirs; place_body_particles
   rewrites the bodies' rows as they turn.
 
 Needs no CuPy but in `check_device_memory` (tests/test_device_layout.py runs it on a CPU).
@@ -96,15 +98,27 @@ def kind_masses(particles: Particles) -> tuple[float, float, float] | None:
     return tuple(masses)
 
 
+def first_boundary_id(kind: np.ndarray) -> int | None:
+    """The scene index of the first wall or body particle where the boundary particles are
+    one run of scene indices (the frame table's row of one is then its index less this, and
+    no frame_id array is needed: sph.cuh frame_row), else None (or no boundary particle)."""
+    rows = boundary_rows(kind)
+    if len(rows) == 0 or rows[-1] - rows[0] + 1 != len(rows):
+        return None
+    return int(rows[0])
+
+
 def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
                     integrator: str, shifting: bool, summation: bool = False,
-                    uniform_mass: bool = False) -> list[Field]:
+                    uniform_mass: bool = False, frames_by_id: bool = False) -> list[Field]:
     """The device arrays of a scene's particles.
 
     m, the masses, only where some kind's particles differ in mass (not `uniform_mass`,
     `kind_masses` None): else the kernels take each kind's one mass from the Physics
     constants (sph.cuh particle_mass). No kernel writes m, so read-outs take it from the
-    host's copy of the scene.
+    host's copy of the scene. frame_id, the frame-table row of each particle, only where
+    the boundary particles are not one run of scene indices (not `frames_by_id`,
+    `first_boundary_id` None).
 
     x_start, v_start, rho_start: the step's start (predictor-corrector); v_start and
     rho_start alone hold v^{n-1} and rho^{n-1} for 'verlet-dualsphysics'.
@@ -125,13 +139,15 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
         Field("p", 0, real), Field("kind", 0, np.int8),
         Field("original_id", 0, np.int32), Field("drho", 0, real, RECOMPUTED),
         Field("acc", dim, real, RECOMPUTED), Field("visc_max", 0, real, RECOMPUTED),
-        Field("n_fluid_neighbours", 0, np.int32, RECOMPUTED),
+        # int16: at most ~900 inside the support in 3D at h/dx = 3, the largest allowed
+        Field("n_fluid_neighbours", 0, np.int16, RECOMPUTED),
     ]
     if not uniform_mass:
         fields.append(Field("m", 0, real))
     if has_frames:
-        fields += [Field("frame_id", 0, np.int32),
-                   Field("normal", dim, real, FRAME), Field("tangent1", dim, real, FRAME),
+        if not frames_by_id:
+            fields.append(Field("frame_id", 0, np.int32))
+        fields += [Field("normal", dim, real, FRAME), Field("tangent1", dim, real, FRAME),
                    Field("spacing", 2, real, FRAME), Field("curved", 0, np.int8, FRAME)]
         if dim == 3:
             fields.append(Field("tangent2", dim, real, FRAME))

@@ -41,7 +41,7 @@ STAGE_DEFINES = {
     "force": ("DIM", "PERIODIC_MASK", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
               "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY", "ONE_PASS",
               "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC", "PAIR_BATCH",
-              "UNIFORM_MASS"),
+              "UNIFORM_MASS", "FRAME_BY_ID"),
     "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
                "VERLET_DUALSPHYSICS", "USE_BODIES", "USE_LAMINAR_VISCOSITY", "USE_DBC"),
     "body": ("DIM",),
@@ -97,10 +97,12 @@ def pair_batch() -> int:
     return int(value)
 
 
-def scene_config(params, plan, precision: str, uniform_mass: bool = False) -> SceneConfig:
+def scene_config(params, plan, precision: str, uniform_mass: bool = False,
+                 frames_by_id: bool = False) -> SceneConfig:
     """The switches of a scene: dimension, kernel, density method and terms, wall model,
-    periodic axes, integrator, settling damping, and whether each kind of particle has one
-    mass (gpu/layout.py `kind_masses`)."""
+    periodic axes, integrator, settling damping, whether each kind of particle has one
+    mass (gpu/layout.py `kind_masses`) and whether the frame-table rows follow from the
+    scene indices (`first_boundary_id`)."""
     periodic_mask = 0
     for axis in params.periodic:
         periodic_mask |= 1 << axis
@@ -131,6 +133,7 @@ def scene_config(params, plan, precision: str, uniform_mass: bool = False) -> Sc
                             and params.delta_lagged),
         "PAIR_BATCH": pair_batch(),
         "UNIFORM_MASS": int(uniform_mass),
+        "FRAME_BY_ID": int(frames_by_id),
     }
     return SceneConfig(precision, tuple(sorted(defines.items())))
 

@@ -323,6 +323,21 @@ __device__ __forceinline__ void sum_pairs(const REAL* __restrict__ x, int a, int
     queue.drain(pair);
 }
 
+// The row of wall or body particle k (sorted) in the frame table, which holds the boundary
+// particles in scene order. Where they are one run of scene indices from first_boundary on
+// (FRAME_BY_ID: the scenes twinsph.geometry builds put the fluid first) the row is
+// original_id[k] - first_boundary, and no frame_id array is held or gathered (4 bytes a
+// particle fewer); otherwise frame_id[k].
+__device__ __forceinline__ int frame_row(const int* __restrict__ frame_id,
+                                         const int* __restrict__ original_id,
+                                         int first_boundary, int k) {
+#if FRAME_BY_ID
+    return original_id[k] - first_boundary;
+#else
+    return frame_id[k];
+#endif
+}
+
 // ------------------------------------------------------------------ Monaghan (2005) boundary
 // Phi(q), zero outside 0 < q < 2 (reference/boundary.py monaghan_phi).
 __device__ __forceinline__ REAL monaghan_phi(REAL q) {
@@ -337,7 +352,7 @@ __device__ __forceinline__ REAL monaghan_phi(REAL q) {
 // Gamma(y) chi(x) for a particle at r_ak = r_a - r_k from boundary particle k [m/s^2]:
 // Gamma = beta / y Phi(y/h) with y = r_ak . n_k, chi the tangential hat of the lattice
 // spacing (product of the two hats on a flat 3D lattice). Zero for y <= 0 or y >= 2h.
-// k is the particle's row in the frame table (frame_id of its sorted row, gpu/layout.py):
+// k is the particle's row in the frame table (frame_row of its sorted row, gpu/layout.py):
 // normal, tangent1, tangent2, spacing and curved hold one row per wall or body particle.
 __device__ __forceinline__ REAL boundary_strength(
     const REAL rak[DIM], int k, const REAL* __restrict__ normal,

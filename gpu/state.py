@@ -21,6 +21,7 @@ from .layout import (
     SCRATCH_HOST,
     Field,
     boundary_rows,
+    first_boundary_id,
     host_column,
     scratch_groups,
 )
@@ -55,6 +56,9 @@ class DeviceParticles:
         self.single: dict[str, cupy.ndarray] = {}
         self.frames: dict[str, cupy.ndarray] = {}
         self.boundary_rows = boundary_rows(particles.kind)
+        # the scene index of frame-table row 0 where a row is original_id - this (else -1)
+        first = first_boundary_id(particles.kind)
+        self.first_boundary = -1 if first is None else first
         for f in fields:
             if f.storage == FRAME:
                 rows = np.asarray(getattr(particles, f.name))[self.boundary_rows]

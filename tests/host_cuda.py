@@ -169,13 +169,14 @@ _COMMENT = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
 _C_TYPES = {
     "float": np.float32, "double": np.float64, "int": np.int32, "unsigned int": np.uint32,
     "unsigned": np.uint32, "long long": np.int64, "unsigned long long": np.uint64,
-    "signed char": np.int8, "char": np.int8, "unsigned char": np.uint8,
+    "signed char": np.int8, "char": np.int8, "unsigned char": np.uint8, "short": np.int16,
 }
 _CTYPES = {
     np.dtype(np.float32): ctypes.c_float, np.dtype(np.float64): ctypes.c_double,
     np.dtype(np.int32): ctypes.c_int32, np.dtype(np.uint32): ctypes.c_uint32,
     np.dtype(np.int64): ctypes.c_int64, np.dtype(np.uint64): ctypes.c_uint64,
     np.dtype(np.int8): ctypes.c_int8, np.dtype(np.uint8): ctypes.c_uint8,
+    np.dtype(np.int16): ctypes.c_int16,
 }
 
 

@@ -82,18 +82,19 @@ def test_summation_density_alone_holds_a_summed_density():
 # The dam break (walls, no body, velocity Verlet), bytes per particle: gathered arrays twice
 # ('double') or once ('scratch': the scratch is acc's buffer, as wide as the widest gathered
 # row), recomputed ones once, then the sort's 20 (the keys, their double buffer while they
-# sort, sorted_index). 3D float32: gathered x, v 24 + rho, p 8 + kind 1 + original_id,
-# frame_id 8 = 41 (one mass per kind: no m), twice = 82, or 41; drho, acc, visc_max,
-# n_fluid_neighbours 24; 20.
+# sort, sorted_index). 3D float32: gathered x, v 24 + rho, p 8 + kind 1 + original_id 4 =
+# 37 (one mass per kind: no m; the walls one run of scene indices: no frame_id), twice = 74,
+# or 37; drho, acc, visc_max 20 + n_fluid_neighbours (int16) 2 = 22; 20.
 # Each wall particle adds its frame row once: normal, tangent1, tangent2 36 + spacing 8 +
 # curved 1 = 45.
 @pytest.mark.parametrize("dim,real,double,scratch,per_boundary", [
-    (2, np.float32, 106, 73, 25), (2, np.float64, 170, 113, 49),
-    (3, np.float32, 126, 85, 45), (3, np.float64, 210, 137, 89),
+    (2, np.float32, 96, 67, 25), (2, np.float64, 160, 107, 49),
+    (3, np.float32, 116, 79, 45), (3, np.float64, 200, 131, 89),
 ])
 def test_dam_break_bytes_per_particle(dim, real, double, scratch, per_boundary):
     fields = particle_fields(dim, real, has_frames=True, has_bodies=False,
-                             integrator="verlet", shifting=False, uniform_mass=True)
+                             integrator="verlet", shifting=False, uniform_mass=True,
+                             frames_by_id=True)
     assert bytes_per_particle(fields, "double") == double
     assert bytes_per_particle(fields, "scratch") == scratch
     assert bytes_per_boundary_particle(fields) == per_boundary
@@ -205,3 +206,25 @@ def test_one_mass_per_kind_leaves_the_mass_array_out():
     two.add_body("rectangle", (0.8, 0.4), (0.1, 0.1), density=800.0)
     particles, _ = build_particles(two, two.resolve())
     assert kind_masses(particles) is None
+
+
+def test_frame_rows_follow_from_the_scene_index_where_the_walls_are_one_run():
+    """The scenes put the fluid first, so the walls and bodies are one run of scene indices:
+    a frame-table row is the scene index less the first's (sph.cuh frame_row, FRAME_BY_ID)
+    and no frame_id is held. Walls interleaved with fluid keep the gathered frame_id."""
+    from twinsph import cases
+    from twinsph.gpu.layout import first_boundary_id
+
+    scene = cases.get("dam-break-body", 2, dx=0.0146)
+    particles, _ = build_particles(scene, scene.resolve())
+    first = first_boundary_id(particles.kind)
+    ids = host_column(particles, "frame_id", particles.n, particles.dim)
+    rows = boundary_rows(particles.kind)
+    assert first is not None and np.array_equal(ids[rows], rows - first)
+    kind = particles.kind.copy()
+    kind[[first, first - 1]] = kind[[first - 1, first]]  # a fluid particle amid the walls
+    assert first_boundary_id(kind) is None
+    assert first_boundary_id(np.zeros(5, np.int8)) is None  # no wall, no frame table
+    fields = {f.name for f in particle_fields(2, np.float32, True, True, "verlet", False,
+                                              frames_by_id=True)}
+    assert "frame_id" not in fields and "normal" in fields

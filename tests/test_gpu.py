@@ -186,6 +186,37 @@ def test_stages_match_reference_with_two_bodies_of_different_particle_masses():
     assert errors["force"] <= BODY_RTOL
 
 
+def test_walls_amid_the_fluid_in_scene_order_keep_their_frames():
+    """Where the walls are not one run of scene indices (a fluid particle moved amid them),
+    the frame rows come from the gathered frame_id (FRAME_BY_ID off): the rates equal
+    those of the same particles in the scenes' own order (to rounding: within a cell the
+    sums run in another order)."""
+    from dataclasses import fields
+
+    from twinsph.gpu.backend import GpuBackend
+
+    sim = Simulation(cases.get("dam-break", 2, dx=0.0146), backend="reference")
+    sim.run(1e9, max_steps=60, progress=False)
+    particles, bodies = sim.backend.state()
+    first_wall = int(np.flatnonzero(particles.kind != 0)[0])
+    order = np.arange(particles.n)
+    order[[first_wall - 1, first_wall + 5]] = order[[first_wall + 5, first_wall - 1]]
+    moved = type(particles)(**{f.name: getattr(particles, f.name)[order]
+                               for f in fields(particles)})
+    rates = []
+    for state in (particles, moved):
+        gpu = GpuBackend(state, bodies, sim.params, sim.plan, sim.domain, "float64")
+        assert gpu.particles.has("frame_id") == (state is moved)
+        gpu.build_table()
+        gpu.compute_density_pressure(0.0)
+        gpu.compute_force()
+        rates.append(gpu.derivatives())
+    inverse = np.argsort(order)
+    for name in ("drho", "acc", "visc_max"):
+        error = relative_max_error(rates[1][name][inverse], rates[0][name])
+        assert error <= STAGE_RTOL, (name, error)
+
+
 def test_periodic_stages_match_reference_taylor_green_2d():
     """Minimum image and wrapped cells: the periodic vortex after a few steps."""
     sim = Simulation(cases.get("taylor-green", 2, dx=0.04), backend="reference")
