@@ -30,8 +30,10 @@
 #    live and held bytes per particle; ~3 min). "onepass": the float32 one-pass dam breaks
 #    of benchmarks/onepass_float32.py (~1 min). "pairqueue": benchmarks/dualsphysics.py's
 #    one-pass runs, both wall models, with TWINSPH_PAIR_BATCH=0 and 16 (~3 min; sph.cuh
-#    PairQueue). TWINSPH_GIT_COMMIT names the commit
-#    where the machine has no git.
+#    PairQueue; TWINSPH_PAIR_BATCHES, TWINSPH_PAIRQUEUE_DIMS and
+#    TWINSPH_PAIRQUEUE_BOUNDARIES narrow it; TWINSPH_MEMORY_1E7_GATHERS="" leaves out the
+#    1e7 runs). TWINSPH_BENCH_SIZES="" leaves out step 4. TWINSPH_GIT_COMMIT names the
+#    commit where the machine has no git.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT="${OUT:-benchmarks/results/local}"
@@ -132,8 +134,8 @@ for size in sizes:
           f"ns/particle-step ({steps} steps)", flush=True)
 
 # DualSPHysics's 2D dam break runs Wendland at h/dp = 1.414: the same at the largest size.
-scene = cases.get("dam-break", 2, dx=COLUMN * (2.0 / max(sizes)) ** 0.5, h_over_dx=1.414)
-for precision in ("float32", "float64"):
+for precision in ("float32", "float64") if sizes else ():
+    scene = cases.get("dam-break", 2, dx=COLUMN * (2.0 / max(sizes)) ** 0.5, h_over_dx=1.414)
     n, median, samples, enqueue = time_gpu(scene, precision, 10)
     rows.append({"backend": "gpu", "precision": precision, "n_particles": n, "h_over_dx": 1.414,
                  "seconds_per_step": median, "ns_per_particle_step": median / n * 1e9,
@@ -236,15 +238,17 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
             pack
         fi
         if wants pairqueue; then  # DualSPHysics's dam breaks, pairs summed at once or queued
-            for batch in 0 16; do
+            for batch in ${TWINSPH_PAIR_BATCHES:-0 16}; do
+                # shellcheck disable=SC2086  # the dims are words
                 TWINSPH_PAIR_BATCH=$batch timeout 150 python -m benchmarks.dualsphysics \
-                    --integrators verlet-dualsphysics --boundaries repulsive dbc \
+                    --dims ${TWINSPH_PAIRQUEUE_DIMS:-2 3} --integrators verlet-dualsphysics \
+                    --boundaries ${TWINSPH_PAIRQUEUE_BOUNDARIES:-repulsive dbc} \
                     --out "$BENCH/dualsphysics-pair-batch-$batch.json"
             done
             pack
         fi
         if wants memory; then  # issue 6: bytes per particle of a 3D float32 scene, 1e8 on one card
-            for gather in double scratch; do
+            for gather in ${TWINSPH_MEMORY_1E7_GATHERS-double scratch}; do
                 TWINSPH_GATHER=$gather timeout 60 python -m benchmarks.big_scene --size 1e7 \
                     --steps 5 --out "$BENCH/big_scene-3d-1e7-$gather.json"
             done
