@@ -8,7 +8,7 @@ Three kinds of array (`Field.storage`):
   one buffer of each and one scratch buffer as wide as the widest row, and gathers a few
   arrays at a time into the scratch and copies them back (a launch and a copy per group,
   `scratch_groups`). The scratch is the buffer of acc (SCRATCH_HOST), whose rows are dead
-  while the gather runs: 45 fewer bytes per particle than 'double' in 3D float32. 'auto',
+  while the gather runs: 37 fewer bytes per particle than 'double' in 3D float32. 'auto',
   the default, takes 'scratch' from SCRATCH_FROM particles up, where memory matters and a
   few more launches do not;
 - RECOMPUTED: the rates an evaluation writes (acc, drho, ...). Every integrator's
