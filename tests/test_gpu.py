@@ -524,6 +524,38 @@ def test_scene_too_large_for_device_raises_memory_error(monkeypatch):
     assert needed > free
 
 
+@pytest.mark.parametrize("gather", ["double", "scratch"])
+def test_device_arrays_after_set_up_are_what_the_layout_counts(monkeypatch, gather):
+    """The live device arrays of a 3D float32 dam break after set-up are the layout's count
+    (gpu/layout.py: each particle's arrays, each wall's frame row, the cell table), less
+    the sort's double buffer of the keys, which lives only while the keys sort: within 3%
+    (the few small arrays beside them, CuPy's rounding of each allocation)."""
+    import cupy
+
+    from twinsph.gpu.layout import (
+        BYTES_PER_CELL,
+        bytes_per_boundary_particle,
+        bytes_per_particle,
+    )
+
+    monkeypatch.setenv("TWINSPH_GATHER", gather)
+    pool = cupy.get_default_memory_pool()
+    pool.free_all_blocks()
+    before = pool.used_bytes()
+    sim = Simulation(cases.get("dam-break", 3, dx=0.146 / 16), backend="gpu",
+                     precision="float32")
+    live = pool.used_bytes() - before
+    state = sim.backend.particles
+    fields = sim.backend.fields
+    assert not {"m", "frame_id", "cell_of"} & {f.name for f in fields}
+    counted = (state.n * (bytes_per_particle(fields, gather) - 8)
+               + len(state.boundary_rows) * bytes_per_boundary_particle(fields)
+               + state.n_cells * BYTES_PER_CELL)
+    print(f"{gather}: {live / state.n:.1f} B live per particle, counted "
+          f"{counted / state.n:.1f}")
+    assert counted <= live <= 1.03 * counted
+
+
 @pytest.mark.card
 def test_time_steps_do_not_synchronise_with_the_host():
     """Steps enqueue work only: no stage copies to the host (CuPy raises if one does)."""
