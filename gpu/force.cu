@@ -67,14 +67,14 @@ extern "C" __global__ void compute_force(
     int count = 0;
 #endif
     const int kind_a = kind[a];
-    const int cell_a = cell_of(x, kind, a, *grid);
+    const Grid G = *grid;
+    const int cell_a = cell_of(x, kind, a, G);
     bool active = cell_a >= 0 && kind_a != WALL;
 #if !USE_BODIES
     active = active && kind_a == FLUID;
 #endif
     if (active) {
         const Physics P = *phys;
-        const Grid G = *grid;
         const REAL h = P.h;
         const bool is_fluid = kind_a == FLUID;
         const REAL rho_a = rho[a];
@@ -215,7 +215,7 @@ extern "C" __global__ void compute_force(
     else if (kind_a == WALL && cell_a >= 0) {
         // a dynamic boundary particle's continuity rate, which compute_density_rate sums
         // otherwise (its own walk: a wall has no force)
-        rate = wall_density_rate(x, v, m, kind, cell_a, cell_start, cell_end, *phys, *grid, a);
+        rate = wall_density_rate(x, v, m, kind, cell_a, cell_start, cell_end, *phys, G, a);
     }
 #endif
 #pragma unroll
