@@ -220,3 +220,24 @@ def test_wall_models_runs_each_case_with_both_walls(tmp_path):
     for row in rows.values():
         assert row["fault"] is None and 0 <= row["error"] < 1
     assert rows["dbc"]["particles"] > rows["repulsive"]["particles"]
+
+
+def test_compile_check_covers_every_stage_and_reads_the_registers(tmp_path):
+    """Every case's builds include each stage, the dam break in both mass layouts; where
+    nvcc is installed, one force build compiles and its registers are read."""
+    import shutil
+
+    from .compile_check import compile_stage, configurations
+
+    builds = list(configurations())
+    stages = {stage for *_, stage, _ in builds}
+    assert stages == {"table", "density", "force", "advect", "surface", "body"}
+    force_2d = [options for name, dim, settings, precision, stage, options in builds
+                if (name, dim, settings, precision, stage)
+                == ("dam-break", 2, {}, "float32", "force")]
+    assert {("-DUNIFORM_MASS=1" in o, "-DFRAME_BY_ID=1" in o) for o in force_2d} == {
+        (True, True), (False, False)}
+    if shutil.which("nvcc") is None:
+        pytest.skip("nvcc is not installed: the builds were listed, not compiled")
+    kernels = compile_stage("force", force_2d[0], "sm_90", tmp_path)
+    assert 0 < kernels["compute_force"]["registers"] <= 255
