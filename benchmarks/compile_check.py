@@ -14,15 +14,14 @@ the force and density stages, also without them (the general layout).
 from __future__ import annotations
 
 import argparse
-import datetime
-import json
-import os
 import re
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from .record import run_record, write_record
 
 CASES = [("dam-break", 2), ("dam-break", 3), ("dam-break-body", 2), ("dam-break-body", 3),
          ("water-entry", 3), ("hydrostatic", 2), ("taylor-green", 2), ("taylor-green", 3)]
@@ -90,15 +89,6 @@ def compile_stage(stage: str, options: tuple[str, ...], arch: str, folder: Path)
     return kernels
 
 
-def git_commit() -> str:
-    """HEAD, or TWINSPH_GIT_COMMIT where there is no git."""
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return os.environ.get("TWINSPH_GIT_COMMIT", "unknown")
-
-
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--arch", default="sm_90", help="nvcc -arch (sm_90: H100, H200)")
@@ -124,14 +114,11 @@ def main(argv=None) -> int:
     spilled = [r for r in rows if any(k["spill_stores"] for k in r["kernels"].values())]
     print(f"{len(rows)} builds compiled with nvcc -arch={args.arch}; {len(spilled)} spill")
     if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         nvcc = subprocess.run(["nvcc", "--version"], capture_output=True, text=True).stdout
-        record = {"arch": args.arch, "nvcc": nvcc.strip().splitlines()[-1],
-                  "date": datetime.datetime.now(datetime.UTC).isoformat(
-                      timespec="seconds"),
-                  "command": "python -m benchmarks.compile_check " + " ".join(argv or sys.argv[1:]),
-                  "git_commit": git_commit(), "builds": rows}
-        Path(args.out).write_text(json.dumps(record, indent=1))
+        record = run_record("compile_check", with_card=False)
+        record.update({"arch": args.arch, "nvcc": nvcc.strip().splitlines()[-1],
+                       "builds": rows})
+        write_record(record, args.out, "compile_check")
     return 0
 
 
