@@ -72,9 +72,8 @@ def body_force_torque(kernels, state, rigid) -> None:
     """Sum m_k f_k and m_k (r_k - R) x f_k over each body's particles."""
     kernels.body_force_torque((rigid.n,), (SUM_THREADS,), (
         state.x, rigid.member_mass, state.acc, state.contact_acc, state.sorted_index,
-        rigid.members,
-        rigid.member_start, rigid.center, rigid.force, rigid.torque, rigid.contact_force,
-        rigid.contact_torque))
+        rigid.members, rigid.member_start, rigid.center, rigid.force, rigid.torque,
+        rigid.contact_force, rigid.contact_torque))
 
 
 def move_body(kernels, state, rigid, phase: int, dt) -> None:

@@ -51,15 +51,14 @@ __device__ __forceinline__ REAL wall_continuity_term(
     return particle_mass(m, b, kind_b, P) * vdotr * f;
 }
 
-// The continuity rate of dynamic boundary particle a (Crespo et al. 2007): drho_a/dt =
-// sum over fluid b of m_b v_ab . grad_a W_ab (reference/density.py wall_density_rates), a in
-// cell cell_a. A
-// wall's density rises as fluid presses towards it, and its Tait pressure pushes the fluid
-// back.
+// The continuity rate of dynamic boundary particle a, in cell cell_a (Crespo et al. 2007):
+// drho_a/dt = sum over fluid b of m_b v_ab . grad_a W_ab (reference/density.py
+// wall_density_rates). A wall's density rises as fluid presses towards it, and its Tait
+// pressure pushes the fluid back.
 __device__ REAL wall_density_rate(
     const REAL* __restrict__ x, const REAL* __restrict__ v, const REAL* __restrict__ m,
-    const signed char* __restrict__ kind, int cell_a, const int* __restrict__ cell_start, const int* __restrict__ cell_end, const Physics& P,
-    const Grid& G, int a)
+    const signed char* __restrict__ kind, int cell_a, const int* __restrict__ cell_start,
+    const int* __restrict__ cell_end, const Physics& P, const Grid& G, int a)
 {
     REAL va[DIM];
 #pragma unroll

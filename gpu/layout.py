@@ -12,8 +12,8 @@ Three kinds of array (`Field.storage`):
   the default, takes 'scratch' from SCRATCH_FROM particles up, where memory matters and a
   few more launches do not;
 - RECOMPUTED: the rates an evaluation writes (acc, drho, ...). Every integrator's
-  evaluation is build_table then the kernels that write them, nothing reads
-  them in between (twinsph/driver.py), and those kernels write every row, zero where a
+  evaluation is build_table then the kernels that write them, nothing reads them in
+  between (twinsph/driver.py), and those kernels write every row, zero where a
   particle has no sum (walls, bodies, dropped particles): one buffer, never gathered.
   Between the evaluation and the next sort they are in the same sorted order as the
   gathered arrays, so read-outs and checkpoints go through `original_id` like the rest;
@@ -23,8 +23,8 @@ Three kinds of array (`Field.storage`):
   kernel reaches the frame of the particle in sorted row k at original_id[k] less the
   scene index of the first boundary particle, where those are one run of indices (the
   scenes twinsph.geometry builds), else through the gathered `frame_id[k]` (-1 for
-  fluid). Walls never change theirs; place_body_particles
-  rewrites the bodies' rows as they turn.
+  fluid). Walls never change theirs; place_body_particles rewrites the bodies' rows as
+  they turn.
 
 Needs no CuPy but in `check_device_memory` (tests/test_device_layout.py runs it on a CPU).
 Shapes: N particles, d = dim; REAL is float32 or float64.
