@@ -56,8 +56,10 @@ class DeviceParticles:
         self.single: dict[str, cupy.ndarray] = {}
         self.frames: dict[str, cupy.ndarray] = {}
         self.boundary_rows = boundary_rows(particles.kind)
-        # the scene index of frame-table row 0 where a row is original_id - this (else -1)
-        first = first_boundary_id(particles.kind)
+        # where the layout holds no frame_id, a frame-table row is original_id less the
+        # scene index of the first boundary particle (sph.cuh frame_row); else unused, -1
+        by_id = not any(f.name == "frame_id" for f in fields)
+        first = first_boundary_id(particles.kind) if by_id else None
         self.first_boundary = -1 if first is None else first
         for f in fields:
             if f.storage == FRAME:
