@@ -44,7 +44,7 @@ __device__ __forceinline__ REAL wall_continuity_term(
     int kind_b, const REAL* __restrict__ v, const Physics& P, REAL rab[DIM])
 {
     REAL r2 = pair_vector(x, a, b, P, rab);
-    REAL f = gradient_factor(sqrt(r2), P.alpha_d, P.h);
+    REAL f = gradient_factor(sqrt(r2), P.inv_h, P.grad_norm);
     REAL vdotr = R(0.0);
 #pragma unroll
     for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];

@@ -84,7 +84,7 @@ extern "C" __global__ void compute_density_rate(
             REAL ratio = kernel_w(q, P.alpha_d) / P.w_dx;
             REAL ratio2 = ratio * ratio;  // ratio**4 by squaring, as Numba computes it
             REAL weight = (m_b / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
-                          gradient_factor(r, P.alpha_d, P.h);
+                          gradient_factor(r, P.inv_h, P.grad_norm);
 #pragma unroll
             for (int k = 0; k < DIM; ++k) gradient_c[k] += weight * rab[k];
         }
@@ -93,7 +93,7 @@ extern "C" __global__ void compute_density_rate(
         rho_sum += m_b * kernel_w(q, P.alpha_d);
 #else
         // grad_a W_ab = f r_ab
-        REAL f = gradient_factor(r, P.alpha_d, P.h);
+        REAL f = gradient_factor(r, P.inv_h, P.grad_norm);
         // continuity with delta-SPH (continuity.cuh)
         REAL vdotr = R(0.0);
 #pragma unroll

@@ -102,7 +102,7 @@ extern "C" __global__ void compute_force(
 #endif
             if (is_fluid && pressure_pair) {
                 REAL r = sqrt(r2);
-                REAL f = gradient_factor(r, P.alpha_d, h);
+                REAL f = gradient_factor(r, P.inv_h, P.grad_norm);
                 REAL vdotr = R(0.0);
 #pragma unroll
                 for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];

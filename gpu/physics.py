@@ -15,7 +15,7 @@ import numpy as np
 from ..scene import Parameters
 
 PHYSICS_SCALARS = (
-    "h", "alpha_d", "support2", "rho0", "c0", "gamma", "B", "p_background", "alpha", "nu",
+    "h", "alpha_d", "inv_h", "grad_norm", "support2", "rho0", "c0", "gamma", "B", "p_background", "alpha", "nu",
     "diffusion", "eta2", "beta_wall", "density_band", "shift_coefficient", "w_dx",
     "mass_fluid", "mass_wall", "mass_body",
 )
@@ -69,6 +69,8 @@ def pack_physics(params: Parameters, box_length: np.ndarray, real,
     values = {
         "h": h,
         "alpha_d": alpha_d,
+        "inv_h": 1.0 / h,
+        "grad_norm": alpha_d / (h * h),
         "support2": params.support * params.support,
         "rho0": params.rho0,
         "c0": params.c0,

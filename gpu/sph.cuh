@@ -46,6 +46,8 @@
 struct Physics {
     REAL h;                // smoothing length [m]
     REAL alpha_d;          // kernel normalisation [1/m^d]
+    REAL inv_h;            // 1/h [1/m]
+    REAL grad_norm;        // alpha_d / h^2, the scale of gradient_factor [1/m^(d+2)]
     REAL support2;         // (2h)^2 [m^2]
     REAL rho0;             // reference density [kg/m^3]
     REAL c0;               // sound speed [m/s]
@@ -144,11 +146,22 @@ __device__ __forceinline__ REAL kernel_dwdr(REAL q, REAL alpha_d, REAL h) {
 #endif
 }
 
-// grad_a W_ab = f r_ab with f = (dW/dr) / r. At r = 0 the gradient of a radial kernel is zero
-// (dW/dr ~ r there), so a coincident pair, which float32 positions can reach exactly, adds
-// nothing instead of 0/0 (reference/kernels.py gradient_factor).
-__device__ __forceinline__ REAL gradient_factor(REAL r, REAL alpha_d, REAL h) {
-    return r > R(0.0) ? kernel_dwdr(r / h, alpha_d, h) / r : R(0.0);
+// grad_a W_ab = f r_ab with f = (dW/dr) / r = (alpha_d/h^2) w'(q)/q, q = r/h: written without
+// a division by r (Wendland -5 (1 - q/2)^3; cubic -3 + 2.25 q, then -0.75 (2 - q)^2 / q), one
+// multiplication for q instead of three divisions in a row on every pair's critical path.
+// Finite at r = 0, where r_ab = 0: a coincident pair, which float32 positions can reach
+// exactly, adds no gradient. Same order of operations as reference/kernels.py.
+__device__ __forceinline__ REAL gradient_factor(REAL r, REAL inv_h, REAL grad_norm) {
+    REAL q = r * inv_h;
+    if (q >= R(2.0)) return R(0.0);
+#if KERNEL_WENDLAND
+    REAL s = R(1.0) - R(0.5) * q;
+    return grad_norm * (R(-5.0) * s * s * s);
+#else
+    if (q < R(1.0)) return grad_norm * (R(-3.0) + R(2.25) * q);
+    REAL s = R(2.0) - q;
+    return grad_norm * (R(-0.75) * s * s / q);
+#endif
 }
 
 // ------------------------------------------------------------------ free and periodic space

@@ -98,7 +98,7 @@ extern "C" __global__ void find_surface(
             REAL r2 = pair_vector(x, a, b, P, rab);
             if (!(r2 < P.support2 && r2 > R(0.0))) continue;
             REAL r = sqrt(r2);
-            REAL f = gradient_factor(r, P.alpha_d, h);
+            REAL f = gradient_factor(r, P.inv_h, P.grad_norm);
 #pragma unroll
             for (int k = 0; k < DIM; ++k) {
                 gradient[k] += f * rab[k];  // grad_a W_ab = dW/dr x_ab / r

@@ -89,7 +89,7 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                             # sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4
                             ratio = kernel_w(phys.kernel_id, q, phys.alpha_d) / phys.w_dx
                             weight = (m[b] / rho[b]) * (1.0 + 0.2 * ratio**4) * (
-                                gradient_factor(phys.kernel_id, r, phys.alpha_d, phys.h)
+                                gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
                             )
                             for k in range(dim):
                                 gradient_c[k] += weight * rab[k]
@@ -97,7 +97,7 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                             rho_sum += m[b] * kernel_w(phys.kernel_id, q, phys.alpha_d)
                         else:
                             # grad_a W_ab = f r_ab
-                            f = gradient_factor(phys.kernel_id, r, phys.alpha_d, phys.h)
+                            f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
                             vdotr = 0.0
                             for k in range(dim):
                                 vdotr += (v[a, k] - v[b, k]) * rab[k]
@@ -126,7 +126,7 @@ def wall_continuity_term(x, v, m, a, b, periodic, box_length, rab, support2, phy
     r2 = pair_vector(x, a, b, periodic, box_length, rab)
     if r2 >= support2:
         return 0.0
-    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.alpha_d, phys.h)
+    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h, phys.grad_norm)
     vdotr = 0.0
     for k in range(x.shape[1]):
         vdotr += (v[a, k] - v[b, k]) * rab[k]

@@ -67,7 +67,7 @@ def force_sums(
                 # at rest, with its own density and pressure (Crespo et al. 2007)
                 if is_fluid and (kb == FLUID or (kb == WALL and phys.dbc)):
                     r = np.sqrt(r2)
-                    f = gradient_factor(phys.kernel_id, r, phys.alpha_d, h)
+                    f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
                     vdotr = 0.0
                     for k in range(dim):
                         vdotr += (v[a, k] - v[b, k]) * rab[k]

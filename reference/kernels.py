@@ -54,9 +54,22 @@ def kernel_dwdr(kernel_id, q, alpha_d, h):
 
 
 @njit(cache=True, inline="always")
-def gradient_factor(kernel_id, r, alpha_d, h):
-    """f = (dW/dr) / r, so that grad_a W_ab = f r_ab. Zero at r = 0, where the gradient of a
-    radial kernel vanishes (dW/dr ~ r): a coincident pair adds nothing instead of 0/0."""
-    if r <= 0.0:
+def gradient_factor(kernel_id, r, inv_h, grad_norm):
+    """f = (dW/dr) / r, so that grad_a W_ab = f r_ab; inv_h = 1/h, grad_norm = alpha_d/h^2.
+
+    With q = r/h, f = alpha_d w'(q) / (h r) = (alpha_d/h^2) w'(q)/q, and w'(q)/q has no 1/q
+    where the kernel is a polynomial: Wendland -5 (1 - q/2)^3, cubic -3 + 2.25 q (q < 1),
+    -0.75 (2 - q)^2 / q (1 <= q < 2). So every pair pays one multiplication for q instead of
+    the three divisions of kernel_dwdr(r/h)/r, which stood one after the other on the pair's
+    critical path (benchmarks/NOTES.md, session 10). f is finite at r = 0, where r_ab = 0:
+    a coincident pair adds no gradient."""
+    q = r * inv_h
+    if q >= 2.0:
         return 0.0
-    return kernel_dwdr(kernel_id, r / h, alpha_d, h) / r
+    if kernel_id == WENDLAND:
+        s = 1.0 - 0.5 * q
+        return grad_norm * (-5.0 * s * s * s)
+    if q < 1.0:
+        return grad_norm * (-3.0 + 2.25 * q)
+    s = 2.0 - q
+    return grad_norm * (-0.75 * s * s / q)

@@ -17,6 +17,8 @@ class Physics(NamedTuple):
     kernel_id: int
     h: float  # smoothing length [m]
     alpha_d: float  # kernel normalisation [1/m^d]
+    inv_h: float  # 1/h [1/m]
+    grad_norm: float  # alpha_d / h^2, the scale of gradient_factor [1/m^(d+2)]
     support: float  # 2h [m]
     rho0: float
     c0: float
@@ -49,11 +51,14 @@ class Physics(NamedTuple):
 def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physics:
     kernel_id = KERNEL_IDS[params.kernel]
     gravity = np.asarray(params.gravity, dtype=np.float64)
+    alpha_d = kernel_norm(kernel_id, params.dim, params.h)
     return Physics(
         dim=params.dim,
         kernel_id=kernel_id,
         h=params.h,
-        alpha_d=kernel_norm(kernel_id, params.dim, params.h),
+        alpha_d=alpha_d,
+        inv_h=1.0 / params.h,
+        grad_norm=alpha_d / (params.h * params.h),
         support=params.support,
         rho0=params.rho0,
         c0=params.c0,
@@ -73,8 +78,7 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         use_laminar_viscosity=params.nu > 0,
         use_shifting=params.shifting,
         shift_coefficient=params.cfl * (params.u_ref / params.c0) * (2.0 * params.h) ** 2,
-        w_dx=kernel_w(kernel_id, params.dx / params.h,
-                      kernel_norm(kernel_id, params.dim, params.h)),
+        w_dx=kernel_w(kernel_id, params.dx / params.h, alpha_d),
         use_walls=has_walls,
         use_bodies=has_bodies,
         use_gravity=bool(np.any(gravity != 0.0)),

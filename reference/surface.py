@@ -100,6 +100,8 @@ def find_surface(x, kind, grid, head, next_in_cell, cell_of, kernel_id, h, alpha
     nu = np.empty(dim)
     support2 = grid.support * grid.support
     near2 = 2.0 * h * h  # (sqrt(2) h)^2
+    inv_h = 1.0 / h
+    grad_norm = alpha_d / (h * h)  # as Physics.grad_norm
     periodic = grid.periodic
     box_length = grid.box_length
     for a in range(x.shape[0]):
@@ -119,7 +121,7 @@ def find_surface(x, kind, grid, head, next_in_cell, cell_of, kernel_id, h, alpha
                     r2 = pair_vector(x, a, b, periodic, box_length, rab)
                     if r2 < support2 and r2 > 0.0:
                         r = np.sqrt(r2)
-                        f = gradient_factor(kernel_id, r, alpha_d, h)
+                        f = gradient_factor(kernel_id, r, inv_h, grad_norm)
                         for k in range(dim):
                             gradient[k] += f * rab[k]  # grad_a W_ab = dW/dr x_ab / r
                             for m in range(dim):

@@ -100,13 +100,20 @@ def test_dwdr_is_zero_at_the_centre(kernel_id, dim):
 
 
 @pytest.mark.parametrize("kernel_id", KERNELS)
-def test_gradient_factor_is_dwdr_over_r_and_zero_for_a_coincident_pair(kernel_id):
-    """f = (dW/dr)/r tends to a finite limit as r -> 0 and is taken as 0 at r = 0 (the
-    gradient vanishes there): two particles on the same spot, which float32 positions can
-    reach exactly, must not give 0/0."""
+@pytest.mark.parametrize("dim", [2, 3])
+def test_gradient_factor_is_dwdr_over_r_and_finite_for_a_coincident_pair(kernel_id, dim):
+    """f = (dW/dr)/r, written without dividing by r, agrees with kernel_dwdr(r/h)/r on both
+    sides of the cubic's knot at q = 1, vanishes from the support on, and at r = 0 takes
+    its finite limit: two particles on the same spot, which float32 positions can reach
+    exactly, give f r_ab = 0, not 0/0."""
     h = 0.02
-    alpha_d = kernel_norm(kernel_id, 2, h)
-    for r in (1e-9, 0.3 * h, 1.7 * h):
-        assert gradient_factor(kernel_id, r, alpha_d, h) == pytest.approx(
-            kernel_dwdr(kernel_id, r / h, alpha_d, h) / r, rel=1e-15)
-    assert gradient_factor(kernel_id, 0.0, alpha_d, h) == 0.0
+    alpha_d = kernel_norm(kernel_id, dim, h)
+    inv_h, grad_norm = 1.0 / h, alpha_d / (h * h)
+    for r in (1e-9, 0.3 * h, 0.999 * h, h, 1.001 * h, 1.7 * h, 1.999 * h):
+        assert gradient_factor(kernel_id, r, inv_h, grad_norm) == pytest.approx(
+            kernel_dwdr(kernel_id, r / h, alpha_d, h) / r, rel=1e-12)
+    for r in (2.0 * h, 2.5 * h):
+        assert gradient_factor(kernel_id, r, inv_h, grad_norm) == 0.0
+    at_zero = gradient_factor(kernel_id, 0.0, inv_h, grad_norm)
+    limit = kernel_dwdr(kernel_id, 1e-9, alpha_d, h) / (1e-9 * h)
+    assert np.isfinite(at_zero) and at_zero == pytest.approx(limit, rel=1e-8)
