@@ -8,6 +8,7 @@ from numba import njit, prange
 
 from ..particles import FLUID, WALL
 from .kernels import gradient_factor, kernel_w
+from .pair_loop import pair_loop
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 
@@ -53,19 +54,17 @@ def tait_pressures(rho, kind, cell_of, phys, p):
             p[a] = tait_pressure(rho[a], phys)
 
 
-@njit(cache=True)
+@pair_loop
 def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho, rho_new,
-                  n_fluid_neighbours, shift, first, last):
+                  n_fluid_neighbours, shift, first, last, cells, rab, gradient_c):
     """The sums over neighbours of fluid particles first..last-1: the continuity rate into
     drho or the summation into rho_new, the fluid neighbour counts, the shift. Each writes
-    only its own entries of the outputs."""
+    only its own entries of the outputs. Scratch: cells (MAX_NEIGHBOUR_CELLS,) int64, rab and
+    gradient_c (d,)."""
     dim = x.shape[1]
-    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
-    rab = np.empty(dim)
     support2 = phys.support * phys.support
     periodic = grid.periodic
     box_length = grid.box_length
-    gradient_c = np.zeros(dim)
     for a in range(first, last):
         if kind[a] != FLUID or cell_of[a] < 0:
             continue
@@ -119,7 +118,7 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
             drho[a] = rate
 
 
-@njit(cache=True)
+@pair_loop
 def wall_continuity_term(x, v, m, a, b, periodic, box_length, rab, support2, phys):
     """m_b v_ab . grad_a W_ab of a pair with one dynamic boundary particle (0 beyond the
     support): the continuity equation's term alone, as DualSPHysics sums it for DBC."""
@@ -133,15 +132,13 @@ def wall_continuity_term(x, v, m, a, b, periodic, box_length, rab, support2, phy
     return m[b] * vdotr * f
 
 
-@njit(cache=True)
+@pair_loop
 def wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho, first,
-                       last):
+                       last, cells, rab):
     """The continuity rate of the dynamic boundary particles among first..last-1 (Crespo et
     al. 2007): drho_a/dt = sum over fluid b of m_b v_ab . grad_a W_ab. A wall's density
-    rises as fluid presses towards it, and its Tait pressure pushes the fluid back."""
-    dim = x.shape[1]
-    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
-    rab = np.empty(dim)
+    rises as fluid presses towards it, and its Tait pressure pushes the fluid back. Scratch:
+    cells (MAX_NEIGHBOUR_CELLS,) int64, rab (d,)."""
     support2 = phys.support * phys.support
     for a in range(first, last):
         if kind[a] != WALL or cell_of[a] < 0:
@@ -183,14 +180,18 @@ def compute_density_pressure(
     parallel=True, where prange hands the blocks (and the particles of the pressure loop)
     to threads, with the same result to the bit.
     """
-    n = x.shape[0]
+    n, dim = x.shape
     rho_new = np.empty(n) if phys.summation else rho
     for block in prange(blocks.shape[0] - 1):
+        cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)  # each block's own scratch
+        rab = np.empty(dim)
+        gradient_c = np.empty(dim)
         density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
-                      rho_new, n_fluid_neighbours, shift, blocks[block], blocks[block + 1])
+                      rho_new, n_fluid_neighbours, shift, blocks[block], blocks[block + 1],
+                      cells, rab, gradient_c)
         if phys.dbc:
             wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
-                               blocks[block], blocks[block + 1])
+                               blocks[block], blocks[block + 1], cells, rab)
     for a in prange(n):
         if phys.dbc and kind[a] == WALL and cell_of[a] >= 0:
             # no lower than rho0: a wall that pulled on the fluid would suck it in

@@ -17,22 +17,21 @@ from ..particles import BODY, FLUID, WALL
 from .boundary import boundary_strength
 from .density import add_continuity_pair, wall_density_rates
 from .kernels import gradient_factor
+from .pair_loop import pair_loop
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
 
 
-@njit(cache=True)
+@pair_loop
 def force_sums(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
     grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, drho,
-    n_fluid_neighbours, rho_previous, first, last,
+    n_fluid_neighbours, rho_previous, first, last, cells, rab, rba,
 ):
     """The sums over neighbours of particles first..last-1 (see `compute_force`); each
-    writes only its own entries of the outputs."""
+    writes only its own entries of the outputs. Scratch: cells (MAX_NEIGHBOUR_CELLS,) int64,
+    rab and rba (d,)."""
     dim = x.shape[1]
-    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
-    rab = np.empty(dim)
-    rba = np.empty(dim)
     support2 = phys.support * phys.support
     diffused = rho_previous if phys.delta_lagged else rho  # the densities delta-SPH diffuses
     periodic = grid.periodic
@@ -165,10 +164,15 @@ def compute_force(
     Compiled as here, prange is range and the stage is serial; reference/parallel.py
     compiles this same function with parallel=True (see `compute_density_pressure`).
     """
+    dim = x.shape[1]
     for block in prange(blocks.shape[0] - 1):
+        cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)  # each block's own scratch
+        rab = np.empty(dim)
+        rba = np.empty(dim)
         force_sums(x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
                    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
-                   drho, n_fluid_neighbours, rho_previous, blocks[block], blocks[block + 1])
+                   drho, n_fluid_neighbours, rho_previous, blocks[block], blocks[block + 1],
+                   cells, rab, rba)
         if phys.one_pass and phys.dbc:
             wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
-                               blocks[block], blocks[block + 1])
+                               blocks[block], blocks[block + 1], cells, rab)
