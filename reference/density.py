@@ -11,6 +11,7 @@ from .kernels import gradient_factor, kernel_w
 from .pair_loop import pair_loop
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
+from .vectors import difference_dot
 
 
 @njit(cache=True, inline="always")
@@ -97,9 +98,7 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                         else:
                             # grad_a W_ab = f r_ab
                             f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
-                            vdotr = 0.0
-                            for k in range(dim):
-                                vdotr += (v[a, k] - v[b, k]) * rab[k]
+                            vdotr = difference_dot(v, a, b, rab)
                             rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
                                                        rho[a], rho[b], rab, phys)
                 elif b != a and kind[b] == WALL and phys.dbc:
@@ -126,10 +125,7 @@ def wall_continuity_term(x, v, m, a, b, periodic, box_length, rab, support2, phy
     if r2 >= support2:
         return 0.0
     f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h, phys.grad_norm)
-    vdotr = 0.0
-    for k in range(x.shape[1]):
-        vdotr += (v[a, k] - v[b, k]) * rab[k]
-    return m[b] * vdotr * f
+    return m[b] * difference_dot(v, a, b, rab) * f
 
 
 @pair_loop

@@ -20,6 +20,7 @@ from .kernels import gradient_factor
 from .pair_loop import pair_loop
 from .periodic import pair_vector
 from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
+from .vectors import add_scaled, difference_dot
 
 
 @pair_loop
@@ -67,9 +68,7 @@ def force_sums(
                 if is_fluid and (kb == FLUID or (kb == WALL and phys.dbc)):
                     r = np.sqrt(r2)
                     f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
-                    vdotr = 0.0
-                    for k in range(dim):
-                        vdotr += (v[a, k] - v[b, k]) * rab[k]
+                    vdotr = difference_dot(v, a, b, rab)
                     if phys.one_pass and kb == FLUID:
                         count += 1
                         rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
@@ -85,9 +84,7 @@ def force_sums(
                     coeff = pa_rho2 + p[b] / (rho[b] * rho[b])
                     if phys.use_artificial_viscosity and vdotr < 0.0:
                         coeff += -phys.alpha * phys.c0 * mu / (0.5 * (rho[a] + rho[b]))
-                    scale = -m[b] * coeff * f
-                    for k in range(dim):
-                        acc[a, k] += scale * rab[k]
+                    add_scaled(acc, a, -m[b] * coeff * f, rab)
                     if phys.use_laminar_viscosity:
                         # Morris et al. (1997), Lo & Shao (2002): r_ab . grad W = f r^2
                         lam = m[b] * 4.0 * phys.nu * f * r2 / (

@@ -18,14 +18,31 @@ def minimum_image(d, length):
 
 
 @njit(cache=True, inline="always")
+def axis_separation(x, a, b, k, periodic, box_length):
+    """x[a, k] - x[b, k], the minimum image on a periodic axis."""
+    d = x[a, k] - x[b, k]
+    if periodic[k]:
+        d = minimum_image(d, box_length[k])
+    return d
+
+
+@njit(cache=True, inline="always")
 def pair_vector(x, a, b, periodic, box_length, out):
-    """r_ab = x[a] - x[b] with the minimum image on periodic axes; writes `out`, returns r^2."""
-    r2 = 0.0
-    for k in range(x.shape[1]):
-        d = x[a, k] - x[b, k]
-        if periodic[k]:
-            d = minimum_image(d, box_length[k])
-        out[k] = d
+    """r_ab = x[a] - x[b] with the minimum image on periodic axes; writes `out`, returns r^2.
+
+    Written axis by axis (d is 2 or 3) rather than as a loop over range(d): every candidate
+    pair passes through here, and the loop over a trip count known only at run time cost a
+    tenth of the force walk (benchmarks/NOTES.md, session 10). The same sums in the same
+    order, so the same bits."""
+    d = axis_separation(x, a, b, 0, periodic, box_length)
+    out[0] = d
+    r2 = d * d
+    d = axis_separation(x, a, b, 1, periodic, box_length)
+    out[1] = d
+    r2 += d * d
+    if x.shape[1] == 3:
+        d = axis_separation(x, a, b, 2, periodic, box_length)
+        out[2] = d
         r2 += d * d
     return r2
 
