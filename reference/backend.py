@@ -34,6 +34,7 @@ class ReferenceBackend:
     density_stage = staticmethod(compute_density_pressure)
     force_stage = staticmethod(compute_force)
     advect_stage = staticmethod(advect_module.advect)
+    pressure_stage = staticmethod(tait_pressures)
 
     def __init__(self, particles: Particles, bodies: Bodies, params: Parameters,
                  plan: StagePlan, domain, precision: str | None = None) -> None:
@@ -105,7 +106,7 @@ class ReferenceBackend:
         force stage, which with phys.one_pass also sums the continuity rate and counts the
         fluid neighbours in its walk (as the GPU's force kernel compiled with ONE_PASS)."""
         pt = self.particles
-        tait_pressures(pt.rho, pt.kind, self.cell_of, self.phys, pt.p)
+        self.pressure_stage(pt.rho, pt.kind, self.cell_of, self.phys, pt.p)
         self.compute_force()
 
     def advect(self, phase: str, dt: float, t: float = 0.0) -> None:

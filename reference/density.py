@@ -49,8 +49,9 @@ def add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho_b, diffused_a, diffused_
 @njit(cache=True)
 def tait_pressures(rho, kind, cell_of, phys, p):
     """p = tait_pressure(rho) of every fluid particle in the table, and with phys.dbc of
-    every wall particle (the one-pass integrator's first step of compute_rates)."""
-    for a in range(rho.shape[0]):
+    every wall particle (the one-pass integrator's first step of compute_rates). prange:
+    serial as compiled here, on every core in reference/parallel.py."""
+    for a in prange(rho.shape[0]):
         if (kind[a] == FLUID or (phys.dbc and kind[a] == WALL)) and cell_of[a] >= 0:
             p[a] = tait_pressure(rho[a], phys)
 

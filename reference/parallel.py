@@ -17,7 +17,7 @@ few steps the particles are re-stored in cell order (ParallelBackend.reorder), s
 thread's neighbours stay near each other in memory however the flow mixes them; the
 linked lists keep the original index order, so the sums, and the results, do not change.
 `advect` is compiled the same way (each particle moves itself; the fault's lowest index
-is a min-reduction). The other stages (building the linked lists, move_body, the time step
+is a min-reduction), and so is the one-pass integrator's Tait pressure loop. The other stages (building the linked lists, move_body, the time step
 and the watch) are O(N) and light; they run serially, as in the reference.
 
 Threads: `threads=` here, else Numba's current count (`numba.set_num_threads`, or the
@@ -61,6 +61,7 @@ def parallel_twin(dispatcher):
 compute_density_pressure = parallel_twin(density.compute_density_pressure)
 compute_force = parallel_twin(force.compute_force)
 advect = parallel_twin(advect_module.advect)
+tait_pressures = parallel_twin(density.tait_pressures)
 
 
 def balanced_blocks(kind: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -130,7 +131,8 @@ class ParallelBackend(ReferenceBackend):
         source = np.arange(kind.shape[0])  # new slot s takes the particle of slot source[s]
         source[movable] = movable[np.lexsort((self.rank[movable], cell))]
         for array in self._per_particle_arrays():
-            array[...] = array[source]
+            # np.take: 5x faster than array[source] on 25 arrays (benchmarks/NOTES.md)
+            array[...] = np.take(array, source, axis=0)
         self.rank = self.rank[source]
         self.slot_of[self.rank] = np.arange(kind.shape[0])
         self.blocks = balanced_blocks(kind, self.threads)
@@ -159,6 +161,7 @@ class ParallelBackend(ReferenceBackend):
     density_stage = staticmethod(compute_density_pressure)
     force_stage = staticmethod(compute_force)
     advect_stage = staticmethod(advect)
+    pressure_stage = staticmethod(tait_pressures)
 
     def compute_density_pressure(self, density_step: float = 0.0) -> None:
         numba.set_num_threads(self.threads)
@@ -167,6 +170,10 @@ class ParallelBackend(ReferenceBackend):
     def compute_force(self) -> None:
         numba.set_num_threads(self.threads)
         super().compute_force()
+
+    def compute_rates(self) -> None:
+        numba.set_num_threads(self.threads)
+        super().compute_rates()
 
     def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
         numba.set_num_threads(self.threads)
