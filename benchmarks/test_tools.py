@@ -241,3 +241,18 @@ def test_compile_check_covers_every_stage_and_reads_the_registers(tmp_path):
         pytest.skip("nvcc is not installed: the builds were listed, not compiled")
     kernels = compile_stage("force", force_2d[0], "sm_90", tmp_path)
     assert 0 < kernels["compute_force"]["registers"] <= 255
+
+
+def test_pysph_compare_reads_the_example_s_counts_and_run_time(tmp_path):
+    """run_pysph parses what PySPH's example prints; a stand-in interpreter prints it here
+    (PySPH itself is not a dependency)."""
+    from .pysph_compare import run_pysph
+
+    fake = tmp_path / "python"
+    fake.write_text("#!/bin/sh\n"
+                    "echo 'No of particles:'\necho '  fluid: 2278'\necho '  boundary: 1660'\n"
+                    "echo '  Total: 3938'\necho 'Setup took: 0.07 secs'\n"
+                    "echo 'Run took: 5.06 secs'\n")
+    fake.chmod(0o755)
+    run = run_pysph(str(fake), 1500, tmp_path)
+    assert run == {"fluid": 2278, "particles": 3938, "run_s": 5.06, "steps": 1500}
