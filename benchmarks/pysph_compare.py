@@ -23,12 +23,11 @@ import argparse
 import re
 import statistics
 import subprocess
-import time
 from pathlib import Path
 
-import twinsph
 from twinsph import cases
 
+from .cpu_speed import time_backend
 from .record import run_record, write_record
 from .reference_speed import dam_break_dx
 
@@ -48,23 +47,12 @@ def run_pysph(python: str, steps: int, workdir: Path) -> dict:
 
 
 def time_reference(fluid: int, integrator: str, steps: int, repeats: int) -> dict:
-    """The reference's median seconds a step on the twinsph dam break with `fluid` fluid
-    particles, after warm-up steps."""
+    """The reference's median time a step (benchmarks.cpu_speed's timing) on the twinsph dam
+    break with `fluid` fluid particles."""
     scene = cases.get("dam-break", dim=2, dx=dam_break_dx(fluid, 2), integrator=integrator)
-    sim = twinsph.Simulation(scene, backend="reference")
-    sim.run(1.0, progress=False, max_steps=3)
-    per_step = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(steps):
-            sim.step()
-        per_step.append((time.perf_counter() - start) / steps)
-    median = statistics.median(per_step)
-    counts = sim.particle_counts
-    return {"integrator": integrator, "particles": counts["total"], "fluid": counts["fluid"],
-            "median_s_per_step": median,
-            "ns_per_particle_step": 1e9 * median / counts["total"],
-            "ns_per_fluid_particle_step": 1e9 * median / counts["fluid"]}
+    row, _ = time_backend(scene, "reference", steps, repeats)
+    row["ns_per_fluid_particle_step"] = 1e9 * row["median_s_per_step"] / row["fluid"]
+    return row
 
 
 def main(argv=None) -> int:
