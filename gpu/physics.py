@@ -15,8 +15,9 @@ import numpy as np
 from ..scene import Parameters
 
 PHYSICS_SCALARS = (
-    "h", "alpha_d", "inv_h", "grad_norm", "support2", "rho0", "c0", "gamma", "B", "p_background", "alpha", "nu",
-    "diffusion", "eta2", "beta_wall", "density_band", "shift_coefficient", "w_dx",
+    "h", "alpha_d", "inv_h", "grad_norm", "support2", "rho0", "c0", "gamma", "B",
+    "p_background", "alpha", "nu", "diffusion", "eta2", "beta_wall", "density_band",
+    "shift_coefficient", "w_dx",
     "mass_fluid", "mass_wall", "mass_body",
 )
 

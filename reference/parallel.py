@@ -17,8 +17,9 @@ few steps the particles are re-stored in cell order (ParallelBackend.reorder), s
 thread's neighbours stay near each other in memory however the flow mixes them; the
 linked lists keep the original index order, so the sums, and the results, do not change.
 `advect` is compiled the same way (each particle moves itself; the fault's lowest index
-is a min-reduction), and so is the one-pass integrator's Tait pressure loop. The other stages (building the linked lists, move_body, the time step
-and the watch) are O(N) and light; they run serially, as in the reference.
+is a min-reduction), and so is the one-pass integrator's Tait pressure loop. The other
+stages (building the linked lists, move_body, the time step and the watch) are O(N) and
+light; they run serially, as in the reference.
 
 Threads: `threads=` here, else Numba's current count (`numba.set_num_threads`, or the
 environment variable NUMBA_NUM_THREADS; by default every core).
