@@ -133,20 +133,8 @@ __device__ __forceinline__ REAL kernel_w(REAL q, REAL alpha_d) {
 #endif
 }
 
-// dW/dr = alpha_d w'(q) / h; Wendland w' = -5 q (1 - q/2)^3.
-__device__ __forceinline__ REAL kernel_dwdr(REAL q, REAL alpha_d, REAL h) {
-    if (q >= R(2.0)) return R(0.0);
-#if KERNEL_WENDLAND
-    REAL s = R(1.0) - R(0.5) * q;
-    return alpha_d * (R(-5.0) * q * s * s * s) / h;
-#else
-    if (q < R(1.0)) return alpha_d * (R(-3.0) * q + R(2.25) * q * q) / h;
-    REAL s = R(2.0) - q;
-    return alpha_d * (R(-0.75) * s * s) / h;
-#endif
-}
-
-// grad_a W_ab = f r_ab with f = (dW/dr) / r = (alpha_d/h^2) w'(q)/q, q = r/h: written without
+// grad_a W_ab = f r_ab with f = (dW/dr) / r = (alpha_d/h^2) w'(q)/q, q = r/h (dW/dr itself is
+// reference/kernels.py kernel_dwdr; no kernel needs it alone): written without
 // a division by r (Wendland -5 (1 - q/2)^3; cubic -3 + 2.25 q, then -0.75 (2 - q)^2 / q), one
 // multiplication for q instead of three divisions in a row on every pair's critical path.
 // Finite at r = 0, where r_ab = 0: a coincident pair, which float32 positions can reach
