@@ -59,6 +59,8 @@ class ReferenceBackend:
         self.acc = np.zeros((n, dim))
         self.contact_acc = np.zeros((n, dim))
         self.visc_max = np.zeros(n)
+        self.pressure_term = np.zeros(n)  # the force stage's p/rho^2 and m/rho a particle
+        self.volume = np.zeros(n)
         self.n_fluid_neighbours = np.zeros(n, np.int64)
         self.shift = np.zeros((n, dim) if self.phys.use_shifting else (1, dim))
         # the step's start (predictor-corrector) or the previous step (verlet-dualsphysics):
@@ -96,9 +98,9 @@ class ReferenceBackend:
         pt = self.particles
         self.force_stage(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
                          pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
-                         self.next_in_cell, self.cell_of, self.phys, self.acc,
-                         self.contact_acc, self.visc_max, self.drho, self.n_fluid_neighbours,
-                         self.rho_start, self.blocks)
+                         self.next_in_cell, self.cell_of, self.phys, self.pressure_term,
+                         self.volume, self.acc, self.contact_acc, self.visc_max, self.drho,
+                         self.n_fluid_neighbours, self.rho_start, self.blocks)
 
     def compute_rates(self) -> None:
         """The density rate and the force at the same positions, from the pressure of the

@@ -21,9 +21,10 @@ def tait_pressure(rho, phys):
 
 
 @njit(cache=True, inline="always")
-def add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho_b, diffused_a, diffused_b, rab, phys):
+def add_continuity_pair(rate, vdotr, f, m_b, volume_b, diffused_a, diffused_b, rab, phys):
     """`rate` plus the continuity pair term of fluid particle a and fluid neighbour b
-    (vdotr = v_ab . r_ab, f = (dW/dr)/r so that grad_a W_ab = f r_ab):
+    (vdotr = v_ab . r_ab, f = (dW/dr)/r so that grad_a W_ab = f r_ab; volume_b = V_b =
+    m_b/rho_b):
         m_b v_ab . grad_a W_ab
         + delta h c0 V_b 2 (rho_a - rho_b) r_ab . grad W / r^2   (Molteni & Colagrossi 2009)
     with the density difference less its hydrostatic part rho0 [(1 + rho0 g.r_ab / B)^(1/gamma)
@@ -42,7 +43,7 @@ def add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho_b, diffused_a, diffused_
                 g_dot_r += phys.gravity[k] * rab[k]
             difference -= phys.rho0 * (
                 (1.0 + phys.rho0 * g_dot_r / phys.B) ** (1.0 / phys.gamma) - 1.0)
-        rate += phys.delta * phys.h * phys.c0 * (m_b / rho_b) * 2.0 * difference * f
+        rate += phys.delta * phys.h * phys.c0 * volume_b * 2.0 * difference * f
     return rate
 
 
@@ -100,7 +101,7 @@ def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, d
                             # grad_a W_ab = f r_ab
                             f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
                             vdotr = difference_dot(v, a, b, rab)
-                            rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
+                            rate = add_continuity_pair(rate, vdotr, f, m[b], m[b] / rho[b],
                                                        rho[a], rho[b], rab, phys)
                 elif b != a and kind[b] == WALL and phys.dbc:
                     # a dynamic boundary particle: in the continuity sum as a particle at

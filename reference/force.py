@@ -26,12 +26,13 @@ from .vectors import add_scaled, difference_dot
 @pair_loop
 def force_sums(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, drho,
-    n_fluid_neighbours, rho_previous, first, last, cells, rab, rba,
+    grid, head, next_in_cell, cell_of, phys, pressure_term, volume, acc, contact_acc,
+    visc_max, drho, n_fluid_neighbours, rho_previous, first, last, cells, rab, rba,
 ):
     """The sums over neighbours of particles first..last-1 (see `compute_force`); each
-    writes only its own entries of the outputs. Scratch: cells (MAX_NEIGHBOUR_CELLS,) int64,
-    rab and rba (d,)."""
+    writes only its own entries of the outputs. pressure_term and volume hold p_b/rho_b^2
+    and m_b/rho_b of every pressure neighbour (filled by `compute_force`). Scratch: cells
+    (MAX_NEIGHBOUR_CELLS,) int64, rab and rba (d,)."""
     dim = x.shape[1]
     support2 = phys.support * phys.support
     diffused = rho_previous if phys.delta_lagged else rho  # the densities delta-SPH diffuses
@@ -48,7 +49,7 @@ def force_sums(
         is_fluid = kind[a] == FLUID
         if not is_fluid and not phys.use_bodies:
             continue
-        pa_rho2 = p[a] / (rho[a] * rho[a])
+        pa_rho2 = pressure_term[a]  # read for fluid particles only
         rate = 0.0  # phys.one_pass: the continuity rate, summed in the same walk
         count = 0
         n_near = neighbour_cells(cell_of[a], grid, cells)
@@ -71,7 +72,7 @@ def force_sums(
                     vdotr = difference_dot(v, a, b, rab)
                     if phys.one_pass and kb == FLUID:
                         count += 1
-                        rate = add_continuity_pair(rate, vdotr, f, m[b], rho[a], rho[b],
+                        rate = add_continuity_pair(rate, vdotr, f, m[b], volume[b],
                                                    diffused[a], diffused[b], rab, phys)
                     elif phys.one_pass:
                         # a dynamic boundary particle: the continuity term alone, as in
@@ -81,7 +82,7 @@ def force_sums(
                     if abs(mu) > visc_max[a]:
                         visc_max[a] = abs(mu)
                     # pressure, with artificial viscosity on approach (Monaghan 1992)
-                    coeff = pa_rho2 + p[b] / (rho[b] * rho[b])
+                    coeff = pa_rho2 + pressure_term[b]
                     if phys.use_artificial_viscosity and vdotr < 0.0:
                         coeff += -phys.alpha * phys.c0 * mu / (0.5 * (rho[a] + rho[b]))
                     add_scaled(acc, a, -m[b] * coeff * f, rab)
@@ -140,8 +141,8 @@ def force_sums(
 @njit(cache=True)
 def compute_force(
     x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-    grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max, drho,
-    n_fluid_neighbours, rho_previous, blocks,
+    grid, head, next_in_cell, cell_of, phys, pressure_term, volume, acc, contact_acc,
+    visc_max, drho, n_fluid_neighbours, rho_previous, blocks,
 ):
     """Accelerations from the state.
 
@@ -149,6 +150,7 @@ def compute_force(
     tangent1, tangent2 (N, d), spacing (N, 2), curved (N,); the table; phys; blocks
     (B + 1,), the particle loop cut into B blocks of indices blocks[j]..blocks[j+1] ([0, N]
     here: one block).
+    Scratch: pressure_term, volume (N,), p/rho^2 and m/rho of every pressure neighbour.
     Outputs: acc (N, d) [m/s^2] (fluid: total; body: reaction of the fluid); contact_acc
     (N, d) (body: walls and other bodies); visc_max (N,) max_b |h v_ab.r_ab/(r^2+eta^2)|
     [m/s] for the time step; with phys.one_pass (integrator 'verlet-dualsphysics') also
@@ -162,14 +164,21 @@ def compute_force(
     compiles this same function with parallel=True (see `compute_density_pressure`).
     """
     dim = x.shape[1]
+    # p_b/rho_b^2 and V_b = m_b/rho_b of every particle that can be a pressure neighbour,
+    # once a particle instead of once a pair: two divisions off every neighbour, 7% of the
+    # walk (benchmarks/NOTES.md, session 11); the same operations, so the same bits
+    for b in prange(x.shape[0]):
+        if kind[b] == FLUID or (phys.dbc and kind[b] == WALL):
+            pressure_term[b] = p[b] / (rho[b] * rho[b])
+            volume[b] = m[b] / rho[b]
     for block in prange(blocks.shape[0] - 1):
         cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)  # each block's own scratch
         rab = np.empty(dim)
         rba = np.empty(dim)
         force_sums(x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-                   grid, head, next_in_cell, cell_of, phys, acc, contact_acc, visc_max,
-                   drho, n_fluid_neighbours, rho_previous, blocks[block], blocks[block + 1],
-                   cells, rab, rba)
+                   grid, head, next_in_cell, cell_of, phys, pressure_term, volume, acc,
+                   contact_acc, visc_max, drho, n_fluid_neighbours, rho_previous,
+                   blocks[block], blocks[block + 1], cells, rab, rba)
         if phys.one_pass and phys.dbc:
             wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
                                blocks[block], blocks[block + 1], cells, rab)
