@@ -17,9 +17,10 @@ few steps the particles are re-stored in cell order (ParallelBackend.reorder), s
 thread's neighbours stay near each other in memory however the flow mixes them; the
 linked lists keep the original index order, so the sums, and the results, do not change.
 `advect` is compiled the same way (each particle moves itself; the fault's lowest index
-is a min-reduction), and so is the one-pass integrator's Tait pressure loop. The other
-stages (building the linked lists, move_body, the time step and the watch) are O(N) and
-light; they run serially, as in the reference.
+is a min-reduction), and so are the one-pass integrator's Tait pressure loop and the cell
+hashes of the table build (its linking stays serial: each list is a chain). The other
+stages (move_body, the time step and the watch) are O(N) and light; they run serially, as
+in the reference.
 
 Threads: `threads=` here, else Numba's current count (`numba.set_num_threads`, or the
 environment variable NUMBA_NUM_THREADS; by default every core).
@@ -36,10 +37,9 @@ from numba import njit
 
 from ..particles import BODY, FLUID, Bodies, Particles
 from . import advect as advect_module
-from . import density, force
+from . import density, force, table
 from .backend import ReferenceBackend
 from .periodic import wrap_into_box
-from .table import build_table_in_rank_order
 from .watch import drop_outside
 
 
@@ -63,6 +63,7 @@ compute_density_pressure = parallel_twin(density.compute_density_pressure)
 compute_force = parallel_twin(force.compute_force)
 advect = parallel_twin(advect_module.advect)
 tait_pressures = parallel_twin(density.tait_pressures)
+build_table_in_rank_order = parallel_twin(table.build_table_in_rank_order)
 
 
 def balanced_blocks(kind: np.ndarray, n_blocks: int) -> np.ndarray:

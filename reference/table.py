@@ -9,7 +9,7 @@ ascending particle index, the order the GPU's stable sort by hash gives too.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..grid import Grid, make_grid, n_cells  # noqa: F401  (the table's grid, re-exported)
 from ..particles import LOST
@@ -61,20 +61,23 @@ def build_table_in_rank_order(x, kind, grid, head, next_in_cell, cell_of, slot_o
     reorders them by cell): slot_of[r] is the storage slot of the particle of original index
     r, and each list runs in ascending original index, as `build_table`'s lists do for
     particles in their original order. So every sum over a cell's list keeps its order,
-    whatever the storage order. (The same loop as `build_table`'s, over slot_of[r]: a
-    shared inline helper made both ten times slower.)"""
+    whatever the storage order.
+
+    Two loops: the hashes in storage order (prange: serial as compiled here, on every core
+    in reference/parallel.py), then the links in original order, which reads only cell_of
+    out of storage order. One loop that hashed in original order too, jumping about x,
+    took twice as long on 2 threads (benchmarks/NOTES.md, session 11)."""
+    for i in prange(x.shape[0]):
+        cell_of[i] = -1 if kind[i] == LOST else cell_hash_of(x, i, grid)
     head[:] = -1
     outside = 0
     for r in range(x.shape[0] - 1, -1, -1):
         i = slot_of[r]
+        h = cell_of[i]
         next_in_cell[i] = -1
-        if kind[i] == LOST:
-            cell_of[i] = -1
-            continue
-        h = cell_hash_of(x, i, grid)
-        cell_of[i] = h
         if h < 0:
-            outside += 1
+            if kind[i] != LOST:
+                outside += 1
             continue
         next_in_cell[i] = head[h]
         head[h] = i
