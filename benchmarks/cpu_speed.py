@@ -8,7 +8,9 @@ The serial reference runs first (one thread), then the parallel backend at each 
 count (Numba's pool holds NUMBA_NUM_THREADS threads, by default one per core: ask for at
 most that). Both run the same steps from the same scene and must end with identical
 positions; the record says whether they did. Each figure is the median over repeated blocks
-of steps, after warm-up steps (Numba compiled and cached before). Writes a JSON record with
+of steps, after warm-up steps (Numba compiled and cached before); the fastest block is kept
+beside it (min_ns_per_particle_step), the steadier figure on a shared machine whose memory
+speed drifts from minute to minute (benchmarks/NOTES.md, session 11). Writes a JSON record with
 the CPU, its cores, the date, the command and the commit (benchmarks/record.py; --out a
 file or a folder, benchmarks/results/ by default).
 Target (issue 6): on n cores, less than 610/n ns per particle-step.
@@ -47,6 +49,8 @@ def time_backend(scene, backend: str, steps: int, repeats: int) -> tuple[dict, n
     row = {"backend": backend, "device": sim.backend.device, "particles": n,
            "fluid": sim.particle_counts["fluid"], "steps": sim.steps,
            "median_s_per_step": median, "ns_per_particle_step": 1e9 * median / n,
+           "min_ns_per_particle_step": 1e9 * min(per_step) / n,
+           "samples_s_per_step": per_step,
            "stage_ns_per_particle_step": stages, "integrator": sim.params.integrator}
     return row, sim.backend.state()[0].x
 
@@ -75,7 +79,8 @@ def main(argv=None) -> int:
     serial["threads"] = 1
     rows = [serial]
     print(f"reference, 1 thread: {serial['ns_per_particle_step']:8.1f} ns/particle-step "
-          f"({serial['particles']} particles)", flush=True)
+          f"(fastest block {serial['min_ns_per_particle_step']:.1f}; {serial['particles']} "
+          "particles)", flush=True)
     for count in threads:
         numba.set_num_threads(count)
         row, x = time_backend(scene, "parallel", args.steps, args.repeats)
@@ -87,7 +92,8 @@ def main(argv=None) -> int:
         rows.append(row)
         target = f" (target < {row['target_ns']:.0f})" if row["target_ns"] else ""
         print(f"parallel, {count:2d} threads: {row['ns_per_particle_step']:8.1f} "
-              f"ns/particle-step, {row['speedup_over_reference']:.2f}x the reference"
+              f"ns/particle-step (fastest block {row['min_ns_per_particle_step']:.1f}), "
+              f"{row['speedup_over_reference']:.2f}x the reference"
               f"{target}, identical: {row['same_positions_as_reference']}", flush=True)
     record = run_record("cpu_speed", with_card=False)
     record.update({
