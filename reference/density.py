@@ -32,8 +32,9 @@ def add_continuity_pair(rate, vdotr, f, m_b, volume_b, diffused_a, diffused_b, r
     diffused_a, diffused_b: rho_a, rho_b, or with delta_lagged the previous step's densities
     (a damping term in the three-level step v^{n+1} = v^{n-1} + 2 dt F^n grows the odd-even
     mode when evaluated at level n and damps it at level n-1, as in DuFort-Frankel). The
-    terms are added one after the other, as the GPU's continuity.cuh adds them. Used by
-    `density_rates` and, for the one-pass integrator, by reference/force.py."""
+    terms are added one after the other, as the GPU's continuity.cuh adds them (which takes
+    rho_b and divides in the pair: docs, step 4). Used by `density_rates` and, for the
+    one-pass integrator, by reference/force.py (V_b from its `volume`)."""
     rate += m_b * vdotr * f
     if phys.use_delta:
         difference = diffused_a - diffused_b

@@ -165,8 +165,8 @@ def compute_force(
     """
     dim = x.shape[1]
     # p_b/rho_b^2 and V_b = m_b/rho_b of every particle that can be a pressure neighbour,
-    # once a particle instead of once a pair: two divisions off every neighbour, 7% of the
-    # walk (benchmarks/NOTES.md, session 11); the same operations, so the same bits
+    # once a particle instead of once a pair: two divisions off every neighbour, 8% of the
+    # 2D walk (benchmarks/NOTES.md, session 11); the same operations, so the same bits
     for b in prange(x.shape[0]):
         if kind[b] == FLUID or (phys.dbc and kind[b] == WALL):
             pressure_term[b] = p[b] / (rho[b] * rho[b])
