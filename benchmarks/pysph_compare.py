@@ -8,12 +8,14 @@ interpreter (`python -m venv /tmp/pysph; /tmp/pysph/bin/pip install wheel "cytho
 cyarray compyle; /tmp/pysph/bin/pip install --no-build-isolation pysph==1.0b2`). Its
 example runs `--runs` times, `--no-openmp --disable-output --max-steps STEPS` (one thread, no
 files; its first run, which compiles the example's kernels, is not timed), and its own
-"Run took" line over its particle count gives ns per particle-step. Then the reference
-(one thread) runs the twinsph dam break with the same number of fluid particles under each
-integrator: 'verlet-dualsphysics' is the like-for-like case, one neighbour walk a step as
-PySPH's integrator makes one acceleration evaluation a step. Both figures are given per
-particle (all of them, walls included, as each code counts) and per fluid particle, since
-PySPH's dam break has 0.73 boundary particles per fluid one and twinsph's ~0.25.
+"Run took" line over its particle count gives ns per particle-step. After each of its runs
+the reference (one thread) runs the twinsph dam break with the same number of fluid
+particles under each integrator, and the ratio is taken within the round (the record gives
+the median of the rounds' ratios and every round): 'verlet-dualsphysics' is the
+like-for-like case, one neighbour walk a step as PySPH's integrator makes one acceleration
+evaluation a step. Both figures are given per particle (all of them, walls included, as
+each code counts) and per fluid particle, since PySPH's dam break has 0.73 boundary
+particles per fluid one and twinsph's ~0.25.
 Target (issue 6): the reference at most 0.45x PySPH's ns per particle-step.
 """
 
@@ -66,26 +68,43 @@ def main(argv=None) -> int:
     workdir = Path.cwd() / "runs" / "pysph_compare"
     workdir.mkdir(parents=True, exist_ok=True)
     run_pysph(args.pysph_python, 10, workdir)  # compiles the example's kernels
-    runs = [run_pysph(args.pysph_python, args.steps, workdir) for _ in range(args.runs)]
-    for run in runs:
+    # PySPH's runs and the reference's timings taken in turn, round after round, and the
+    # ratio taken within each round: a machine whose speed drifts from minute to minute
+    # (benchmarks/NOTES.md, session 11) then moves both sides of a ratio alike
+    integrators = ("verlet-dualsphysics", "verlet")
+    runs, timings = [], {integrator: [] for integrator in integrators}
+    for _ in range(args.runs):
+        run = run_pysph(args.pysph_python, args.steps, workdir)
         run["ns_per_particle_step"] = 1e9 * run["run_s"] / (run["steps"] * run["particles"])
         run["ns_per_fluid_particle_step"] = 1e9 * run["run_s"] / (run["steps"] * run["fluid"])
+        runs.append(run)
+        for integrator in integrators:
+            row = time_reference(run["fluid"], integrator, steps=200, repeats=3)
+            row["over_pysph"] = row["ns_per_particle_step"] / run["ns_per_particle_step"]
+            row["over_pysph_per_fluid_particle"] = (row["ns_per_fluid_particle_step"]
+                                                    / run["ns_per_fluid_particle_step"])
+            timings[integrator].append(row)
     pysph = {key: statistics.median(run[key] for run in runs)
              for key in ("ns_per_particle_step", "ns_per_fluid_particle_step")}
     print(f"PySPH {EXAMPLE}, {runs[0]['particles']} particles ({runs[0]['fluid']} fluid): "
           f"{pysph['ns_per_particle_step']:.0f} ns/particle-step, "
-          f"{pysph['ns_per_fluid_particle_step']:.0f} per fluid particle", flush=True)
+          f"{pysph['ns_per_fluid_particle_step']:.0f} per fluid particle (median of "
+          f"{len(runs)})", flush=True)
     rows = []
-    for integrator in ("verlet-dualsphysics", "verlet"):
-        row = time_reference(runs[0]["fluid"], integrator, steps=200, repeats=5)
-        row["over_pysph"] = row["ns_per_particle_step"] / pysph["ns_per_particle_step"]
-        row["over_pysph_per_fluid_particle"] = (row["ns_per_fluid_particle_step"]
-                                                / pysph["ns_per_fluid_particle_step"])
+    for integrator in integrators:
+        rounds = timings[integrator]
+        row = {key: statistics.median(r[key] for r in rounds)
+               for key in ("ns_per_particle_step", "ns_per_fluid_particle_step",
+                           "over_pysph", "over_pysph_per_fluid_particle")}
+        row.update({"integrator": integrator, "particles": rounds[0]["particles"],
+                    "fluid": rounds[0]["fluid"], "rounds": rounds})
         rows.append(row)
+        each = ", ".join(f"{r['over_pysph']:.2f}" for r in rounds)
         print(f"reference, {integrator}, {row['particles']} particles ({row['fluid']} fluid): "
-              f"{row['ns_per_particle_step']:.0f} ns/particle-step = "
+              f"{row['ns_per_particle_step']:.0f} ns/particle-step, "
               f"{row['over_pysph']:.2f}x PySPH (per fluid particle "
-              f"{row['over_pysph_per_fluid_particle']:.2f}x; target 0.45x)", flush=True)
+              f"{row['over_pysph_per_fluid_particle']:.2f}x; target 0.45x): the median of "
+              f"the rounds' ratios, which were {each}", flush=True)
     record = run_record("pysph_compare", with_card=False)
     record.update({"pysph_example": EXAMPLE, "pysph_runs": runs, "pysph_median": pysph,
                    "reference": rows, "target_over_pysph": 0.45})
