@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..faults import MOVED_TOO_FAR, NO_FAULT
+from ..grid import keeps_table
 from ..particles import Bodies, Particles
 from ..plan import StagePlan
 from ..scene import Parameters
@@ -21,7 +22,7 @@ from .density import compute_density_pressure, tait_pressures
 from .force import compute_force
 from .periodic import wrap_into_box
 from .physics import make_physics
-from .table import build_table, make_grid, n_cells, table_pairs
+from .table import build_table, largest_displacement, make_grid, n_cells, table_pairs
 from .watch import drop_outside, first_fault
 
 
@@ -49,7 +50,8 @@ class ReferenceBackend:
         self.particles = particles.copy()
         self.bodies = bodies.copy()
         lo, hi = domain
-        self.grid = make_grid(lo, hi, params.support, params.periodic, params.cells_per_support)
+        self.grid = make_grid(lo, hi, params.support, params.periodic, params.cells_per_support,
+                              params.skin)
         # the blow-up sentinel (faults.py MOVED_TOO_FAR): one cell of the support, whatever
         # cells_per_support, so that the table's cell size does not change where a run stops
         self.largest_move = float(self.grid.cell_size.min()) * params.cells_per_support
@@ -58,6 +60,9 @@ class ReferenceBackend:
         self.head = np.full(n_cells(self.grid), -1, np.int64)
         self.next_in_cell = np.full(n, -1, np.int64)
         self.cell_of = np.full(n, -1, np.int64)
+        # with a table skin: the positions at the last build, and how many builds there were
+        self.x_built = self.particles.x.copy() if params.skin > 0 else None
+        self.table_builds = 0
         self.drho = np.zeros(n)
         self.acc = np.zeros((n, dim))
         self.contact_acc = np.zeros((n, dim))
@@ -83,6 +88,28 @@ class ReferenceBackend:
 
     # ------------------------------------------------------------------ stages
     def build_table(self) -> None:
+        """The cell table of the positions as they stand, or, with a table skin, the last
+        one while it still lists every pair (`table_is_kept`)."""
+        if self.table_is_kept():
+            return
+        self.rebuild_table()
+        self.table_builds += 1
+        if self.x_built is not None:
+            self.x_built[...] = self.particles.x
+
+    def table_is_kept(self) -> bool:
+        """Whether the table built last still lists every pair inside the support: it was
+        built with a skin, and no particle has moved more than half of it since, nor left
+        the grid (twinsph/grid.py keeps_table)."""
+        if self.x_built is None or self.table_builds == 0:
+            return False
+        pt = self.particles
+        moved = largest_displacement(pt.x, self.x_built, pt.kind, self.grid)
+        return keeps_table(moved, self.params.skin)
+
+    def rebuild_table(self) -> None:
+        """Hash every particle into the lists (wrapped into the box on periodic axes first;
+        with on_leave='drop', those outside the grid are dropped)."""
         pt = self.particles
         if self.grid.periodic.any():
             wrap_into_box(pt.x, self.grid.periodic, self.grid.lo, self.grid.box_length)
@@ -199,14 +226,25 @@ class ReferenceBackend:
 
     def restart_state(self) -> dict[str, np.ndarray]:
         """What a checkpoint needs beyond the particles and bodies to continue the run
-        bit-identically (`_restart_fields`) and the lost count."""
+        bit-identically (`_restart_fields`) and the lost count; with a table skin, the
+        positions the table was built from (x_built), so that the restart lists the
+        particles under the same cells."""
         out = {name: getattr(self, name).copy() for name in self._restart_fields()}
         out["lost"] = np.array(self.lost)
+        if self.x_built is not None:
+            out["x_built"] = self.x_built.copy()
         return out
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         """Load `restart_state()` arrays back (after construction from the saved particles)."""
-        self.build_table()  # the table and cell_of of the saved positions
+        if self.x_built is not None and "x_built" in saved:
+            # the table of the positions it was built from, then the positions of now
+            now = self.particles.x.copy()
+            self.particles.x[...] = saved["x_built"]
+            self.build_table()
+            self.particles.x[...] = now
+        else:
+            self.build_table()  # the table and cell_of of the saved positions
         for name in self._restart_fields():
             if name not in saved:
                 raise ValueError(f"checkpoint has no field {name!r}: it was not written by "

@@ -109,7 +109,6 @@ class ParallelBackend(ReferenceBackend):
         self.device = f"CPU, {threads} threads (Numba parallel)"
         self.blocks = balanced_blocks(self.particles.kind, threads)
         self.slot_of = np.arange(self.particles.n, dtype=np.int64)  # inverse of rank
-        self.builds = 0
 
     # ------------------------------------------------------------------ storage order
     def _per_particle_arrays(self):
@@ -121,6 +120,8 @@ class ParallelBackend(ReferenceBackend):
                    self.cell_of]
         if self.shift.shape[0] == self.particles.n:
             arrays.append(self.shift)
+        if self.x_built is not None:
+            arrays.append(self.x_built)
         return arrays
 
     def reorder(self) -> None:
@@ -144,10 +145,10 @@ class ParallelBackend(ReferenceBackend):
         return array[self.slot_of]
 
     # ------------------------------------------------------------------ stages
-    def build_table(self) -> None:
-        if self.reorder_interval and self.builds and self.builds % self.reorder_interval == 0:
+    def rebuild_table(self) -> None:
+        builds = self.table_builds
+        if self.reorder_interval and builds and builds % self.reorder_interval == 0:
             self.reorder()
-        self.builds += 1
         pt = self.particles
         if self.grid.periodic.any():
             wrap_into_box(pt.x, self.grid.periodic, self.grid.lo, self.grid.box_length)
@@ -201,7 +202,8 @@ class ParallelBackend(ReferenceBackend):
 
     def restart_state(self) -> dict[str, np.ndarray]:
         saved = super().restart_state()  # in storage order: put back in the reference's
-        for name in self._restart_fields():
+        names = (*self._restart_fields(), *(("x_built",) if "x_built" in saved else ()))
+        for name in names:
             if saved[name].shape[0] == self.particles.n:  # not a (1, d) placeholder
                 saved[name] = self.in_original_order(saved[name])
         return saved

@@ -7,6 +7,10 @@ index of its cell in the table, hash = (c_x * n_y + c_y) * n_z + c_z. Each cell 
 linked list: `head[hash]` is the first particle in the cell (-1 if empty) and
 `next_in_cell[i]` the particle after i (-1 at the end). Lists are built so that they run in
 ascending particle index, the order the GPU's stable sort by hash gives too.
+
+With a table skin (twinsph/grid.py) the lists are kept from step to step while no particle
+has moved more than half the skin since they were built (`largest_displacement`):
+`cell_of` then holds the cell each particle was listed under, not the one it is in now.
 """
 
 import numpy as np
@@ -58,6 +62,26 @@ def build_table(x, kind, grid, head, next_in_cell, cell_of):
         next_in_cell[i] = head[h]
         head[h] = i
     return outside
+
+
+@njit(cache=True)
+def largest_displacement(x, x_built, kind, grid):
+    """The farthest an active particle has moved since the table was built [m] (x_built:
+    the positions then), or inf if one now lies outside the grid or is not finite: the
+    table must then be rebuilt, whatever the skin (twinsph/grid.py keeps_table)."""
+    dim = x.shape[1]
+    largest2 = 0.0
+    for i in range(x.shape[0]):
+        if kind[i] == LOST:
+            continue
+        if cell_hash_of(x, i, grid) < 0:
+            return np.inf
+        d2 = 0.0
+        for k in range(dim):
+            d = x[i, k] - x_built[i, k]
+            d2 += d * d
+        largest2 = max(largest2, d2)
+    return np.sqrt(largest2)
 
 
 @njit(cache=True)

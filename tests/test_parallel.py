@@ -93,7 +93,7 @@ def test_any_storage_order_gives_the_reference_results(integrator):
     for sim in (ref, par):
         sim.run(1e9, progress=False, max_steps=25)
     _assert_same_run(ref, par)
-    assert par.backend.builds > 3 * 3
+    assert par.backend.table_builds > 3 * 3
     ref_pairs = {tuple(p) for p in ref.backend.neighbour_pairs().tolist()}
     assert {tuple(p) for p in par.backend.neighbour_pairs().tolist()} == ref_pairs
     saved_ref, saved_par = ref.backend.restart_state(), par.backend.restart_state()

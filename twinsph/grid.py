@@ -8,6 +8,13 @@ cells test fewer candidates that lie outside the support: the stencil spans
 
 A periodic axis is cut into a whole number of cells (at least 2n + 1, so that the cells of a
 stencil are distinct); a free axis is covered by cells of exactly 2h/n.
+
+A table skin s (`table_skin`, in units of h) widens the cells to (2h + s)/n, so that a table
+stays valid while the particles move: it lists each particle under the cell it was in when
+the table was built, and while no particle has moved more than s/2 since then, every pair
+closer than 2h now was closer than 2h + s then, inside the stencil of either one's listed
+cell (the rule of a Verlet list's skin, `keeps_table`). The backends then rebuild the table
+only when some particle has moved that far, not every step.
 """
 
 import math
@@ -17,20 +24,25 @@ import numpy as np
 
 #: The largest cells_per_support the tables take (a 7^d stencil).
 MAX_CELLS_PER_SUPPORT = 3
+#: The largest table skin [h]. Wider cells test more candidates than the rebuilds they save
+#: are worth (benchmarks/NOTES.md, session 13), and `stencil_reach` needs support / edge
+#: above n - 1.
+MAX_TABLE_SKIN = 0.3
 
 
 class Grid(NamedTuple):
     lo: np.ndarray  # (d,) lower corner of the domain [m]
-    cell_size: np.ndarray  # (d,) cell edge per axis [m], >= support / cells_per_support
+    cell_size: np.ndarray  # (d,) cell edge per axis [m], >= (support + skin) / cells_per_support
     shape: np.ndarray  # (d,) int64 cells per axis
     periodic: np.ndarray  # (d,) int8, 1 on periodic axes
     box_length: np.ndarray  # (d,) domain extent per axis [m]
     support: float  # interaction radius 2h [m]
 
 
-def make_grid(lo, hi, support: float, periodic_axes=(), cells_per_support: int = 1) -> Grid:
-    """Cells of edge >= support / cells_per_support over [lo, hi]; a periodic axis is cut
-    into whole cells."""
+def make_grid(lo, hi, support: float, periodic_axes=(), cells_per_support: int = 1,
+              skin: float = 0.0) -> Grid:
+    """Cells of edge >= (support + skin) / cells_per_support over [lo, hi]; a periodic axis
+    is cut into whole cells. `skin` [m]: the table skin (module docstring)."""
     if cells_per_support not in range(1, MAX_CELLS_PER_SUPPORT + 1):
         raise ValueError(f"cells_per_support {cells_per_support!r} is not valid: expected "
                          f"1 to {MAX_CELLS_PER_SUPPORT}")
@@ -38,7 +50,7 @@ def make_grid(lo, hi, support: float, periodic_axes=(), cells_per_support: int =
     hi = np.asarray(hi, dtype=np.float64)
     dim = len(lo)
     length = hi - lo
-    edge = support / cells_per_support
+    edge = (support + skin) / cells_per_support
     least = 2 * cells_per_support + 1
     shape = np.zeros(dim, np.int64)
     cell = np.zeros(dim)
@@ -50,8 +62,8 @@ def make_grid(lo, hi, support: float, periodic_axes=(), cells_per_support: int =
                 raise ValueError(
                     f"domain length {float(length[axis])!r} on periodic axis {axis} is not "
                     f"valid: expected at least {least} cells of {float(edge)!r} m "
-                    f"(support {float(support)!r} m over cells_per_support "
-                    f"{cells_per_support})"
+                    f"(support {float(support)!r} m and skin {float(skin)!r} m over "
+                    f"cells_per_support {cells_per_support})"
                 )
             periodic[axis] = 1
             shape[axis] = count
@@ -64,11 +76,21 @@ def make_grid(lo, hi, support: float, periodic_axes=(), cells_per_support: int =
 
 def stencil_reach(support, cell_size0):
     """The cells_per_support n a grid was made with, from its support and first cell edge:
-    the stencil reaches n cells each way. A free axis has support / edge = n exactly, a
-    periodic one (whole cells of at least the edge, 2n + 1 or more of them) between n - 1/2
-    and n, so the rounding gives n. Derived, not stored: a seventh member of `Grid` slowed
-    the reference's 2D force pass by 9-13% (benchmarks/NOTES.md, session 11)."""
-    return int(support / cell_size0 + 0.5)
+    the stencil reaches n cells each way. Without a skin a free axis has support / edge = n
+    exactly, a periodic one (whole cells of at least the edge, 2n + 1 or more of them)
+    between n - 1/2 and n; a skin up to MAX_TABLE_SKIN keeps it above n - 1 (2.28 at n = 3
+    on a periodic axis of 7 cells), so rounding up gives n. Derived, not stored: a
+    seventh member of `Grid` slowed the reference's 2D force pass by 9-13%
+    (benchmarks/NOTES.md, session 11)."""
+    return int(math.ceil(support / cell_size0 - 1e-9))
+
+
+def keeps_table(largest_displacement: float, skin: float) -> bool:
+    """Whether a table built with a skin of `skin` [m] still lists every neighbour pair once
+    no particle has moved more than `largest_displacement` [m] since it was built: while
+    each has moved at most s/2, a pair closer than 2h now was closer than 2h + s then.
+    False without a skin (the table is rebuilt every step) and for a NaN."""
+    return skin > 0.0 and largest_displacement <= 0.5 * skin
 
 
 def n_cells(grid: Grid) -> int:

@@ -17,7 +17,7 @@ import numbers
 from dataclasses import dataclass
 from typing import Any
 
-from .grid import MAX_CELLS_PER_SUPPORT
+from .grid import MAX_CELLS_PER_SUPPORT, MAX_TABLE_SKIN
 
 KERNELS = ("wendland", "cubic")
 DENSITY_METHODS = ("continuity", "summation")
@@ -77,6 +77,11 @@ PARAMETER_DOCS: dict[str, str] = {
     "of 2h/3, a 7^d stencil); 2 gives cells of h, as DualSPHysics's cell mode h. Smaller "
     "cells test fewer candidates outside the support and read more cells (twinsph/grid.py; "
     "on the GPU 22-27% faster in 3D, 5% in 2D, for 46 B a particle more in the 3D dam break)",
+    "table_skin": "the neighbour table's skin, in units of h: cells of (2h + s)/n, and the "
+    "table is kept from step to step while no particle has moved more than s/2 since it was "
+    "built (a Verlet list's rule; twinsph/grid.py); 0 (default) rebuilds it every step. Up to "
+    "0.3. The same neighbours either way; on the GPU it saves the sort of most steps, which in "
+    "2D is a third of the step, while in 3D the wider cells cost about what it saves",
     "damping_time": "settling phase [s]: for t < damping_time velocities are damped at a rate "
     "10/damping_time (1 - t/damping_time) that falls to zero; default 0 (off)",
 }
@@ -217,6 +222,11 @@ class Scene:
                     or not 1 <= value <= MAX_CELLS_PER_SUPPORT):
                 raise _fail(name, value, f"expected an integer 1 to {MAX_CELLS_PER_SUPPORT}")
             return int(value)
+        if name == "table_skin":
+            number = _non_negative(name, value)
+            if number > MAX_TABLE_SKIN:
+                raise _fail(name, value, f"expected 0 <= table_skin <= {MAX_TABLE_SKIN} (h)")
+            return number
         if name == "gamma":
             number = _finite(name, value)
             if number < 1.0:
@@ -437,6 +447,7 @@ class Scene:
             delta_lagged=p.get("delta_lagged", False),
             boundary=p.get("boundary", "repulsive"),
             cells_per_support=p.get("cells_per_support", 1),
+            table_skin=p.get("table_skin", 0.0),
             integrator=integrator,
             gravity=tuple(gravity),
             cfl=p.get("cfl", 0.2),
@@ -491,6 +502,12 @@ class Parameters:
     delta_lagged: bool = False  # the same
     boundary: str = "repulsive"  # the same
     cells_per_support: int = 1  # the same
+    table_skin: float = 0.0  # the same; in units of h
+
+    @property
+    def skin(self) -> float:
+        """The neighbour table's skin [m] (table_skin h; twinsph/grid.py)."""
+        return self.table_skin * self.h
 
     def damping_rate(self, t: float) -> float:
         """Settling damping rate zeta(t) = 10/T (1 - t/T) for t < T = damping_time [1/s]."""
