@@ -1,7 +1,8 @@
 """Against DualSPHysics's own dam breaks (issue 6's targets), on the GPU.
 
     python -m benchmarks.dualsphysics [--dims 2 3] [--integrators verlet verlet-dualsphysics]
-        [--boundaries repulsive dbc] [--cells-per-support 1 2]
+        [--boundaries repulsive dbc] [--cells-per-support 1 2] [--table-skins 0 0.2]
+        [--developed 0.3]
 
 DualSPHysics v5.4 on an H200, float32, CFL 0.2, delta-SPH 0.1, one force evaluation per
 step (issue 6): 2D, 505,001 particles (500,000 fluid), Wendland, h/dp = 1.414, c0 = 88.5 m/s:
@@ -16,7 +17,10 @@ the dam break of twinsph.cases with a 1 m column at dp = 2 mm (500,000 fluid par
 kick-drift-kick, three neighbour passes) and 'verlet-dualsphysics' (DualSPHysics's own
 scheme, one pass), with the repulsive walls and, with `--boundaries ... dbc`, with dynamic
 boundary particles (DualSPHysics's walls, 2h deep: more wall particles); with
-`--cells-per-support 1 2`, on cells of 2h and of h (DualSPHysics's two cell modes). Each is timed as
+`--cells-per-support 1 2`, on cells of 2h and of h (DualSPHysics's two cell modes); with
+`--table-skins`, with tables kept while no particle has moved half the skin (twinsph/grid.py),
+timed after `--developed` simulated seconds of flow, when the surge runs fast and the table
+is rebuilt most often (the builds per timed step are recorded). Each is timed as
 benchmarks/timing.py times a step (CUDA events, median of batches after warm-up), with its
 per-stage split; wall time per simulated second is the step time over the mean dt of the
 timed steps. Writes benchmarks/results/dualsphysics-<card>.json.
@@ -43,24 +47,38 @@ SCENES = {2: {"column_width": 1.0, "dx": 0.002}, 3: {"column_width": 0.3, "dx": 
 TARGET_SHARE = 0.5
 
 
-def scene_for(dim: int, integrator: str, boundary: str = "repulsive", cells_per_support: int = 1):
+def scene_for(dim: int, integrator: str, boundary: str = "repulsive", cells_per_support: int = 1,
+              table_skin: float = 0.0):
     ref = DUALSPHYSICS[dim]
     return cases.get("dam-break", dim, **SCENES[dim], kernel=ref["kernel"],
                      h_over_dx=ref["h_over_dx"], c0=ref["c0"], integrator=integrator,
-                     boundary=boundary, cells_per_support=cells_per_support)
+                     boundary=boundary, cells_per_support=cells_per_support,
+                     table_skin=table_skin)
 
 
 def measure(dim: int, integrator: str, precision: str, min_time: float,
-            boundary: str = "repulsive", cells_per_support: int = 1) -> dict:
-    sim = build(scene_for(dim, integrator, boundary, cells_per_support), "gpu", precision)
-    t0, steps0 = sim.t, sim.steps
+            boundary: str = "repulsive", cells_per_support: int = 1, table_skin: float = 0.0,
+            developed: float = 0.0) -> dict:
+    """One scene timed (benchmarks/timing.py) after `developed` simulated seconds of flow
+    (the table skin keeps the table for fewer steps where the flow is fast; from t = 0 the
+    still column would flatter it)."""
+    sim = build(scene_for(dim, integrator, boundary, cells_per_support, table_skin), "gpu",
+                precision)
+    if developed > 0:
+        sim.run(developed, progress=False)
+    sim._read_clock()
+    t0, steps0, builds0 = sim.t, sim.steps, sim.backend.table_builds
     timing = time_steps(sim, min_time=min_time)
     sim._read_clock()
-    mean_dt = (sim.t - t0) / (sim.steps - steps0)
+    steps = sim.steps - steps0
+    mean_dt = (sim.t - t0) / steps
     n = sim.particle_counts["total"]
     ref = DUALSPHYSICS[dim]
     row = {"dim": dim, "integrator": integrator, "boundary": boundary,
-           "cells_per_support": cells_per_support, "precision": precision, "n_particles": n,
+           "cells_per_support": cells_per_support, "table_skin_h": table_skin,
+           "timed_from_t_s": t0, "table_builds_per_step": (sim.backend.table_builds
+                                                           - builds0) / steps,
+           "precision": precision, "n_particles": n,
            "n_fluid": sim.particle_counts["fluid"], "mean_dt_s": mean_dt,
            "ns_per_particle_step": timing["seconds_per_step"] / n * 1e9,
            "wall_s_per_simulated_s": timing["seconds_per_step"] / mean_dt, **timing}
@@ -80,6 +98,10 @@ def main(argv=None) -> int:
                         default=["repulsive"])
     parser.add_argument("--cells-per-support", type=int, nargs="*", choices=(1, 2, 3),
                         default=[1])
+    parser.add_argument("--table-skins", type=float, nargs="*", default=[0.0],
+                        help="table_skin values [h] (twinsph/grid.py)")
+    parser.add_argument("--developed", type=float, default=0.0,
+                        help="simulated seconds run before the timing [s]")
     parser.add_argument("--precision", default="float32")
     parser.add_argument("--min-time", type=float, default=1.0)
     parser.add_argument("--out", default=None, help="JSON file or folder")
@@ -92,14 +114,17 @@ def main(argv=None) -> int:
         parser.error(f"needs a CUDA device: {detail}")
     record = run_record("dualsphysics", args.commit)
     record.update(dualsphysics=DUALSPHYSICS, scenes=SCENES, target_share=TARGET_SHARE, rows=[])
-    runs = [(dim, integrator, boundary, cells) for dim in args.dims
+    runs = [(dim, integrator, boundary, cells, skin) for dim in args.dims
             for boundary in args.boundaries for integrator in args.integrators
-            for cells in args.cells_per_support]
-    for dim, integrator, boundary, cells in runs:
-        row = measure(dim, integrator, args.precision, args.min_time, boundary, cells)
+            for cells in args.cells_per_support for skin in args.table_skins]
+    for dim, integrator, boundary, cells, skin in runs:
+        row = measure(dim, integrator, args.precision, args.min_time, boundary, cells, skin,
+                      args.developed)
         record["rows"].append(row)
         ref = DUALSPHYSICS[dim]
-        print(f"{dim}D {integrator:>19} {boundary:>9} cells 2h/{cells} "
+        print(f"{dim}D {integrator:>19} {boundary:>9} cells 2h/{cells} skin {skin:g} h "
+              f"(t {row['timed_from_t_s']:.3g} s, {row['table_builds_per_step']:.2f} builds "
+              "a step) "
               f"N={row['n_particles']:>9} "
               f"{row['seconds_per_step'] * 1e3:7.3f} ms/step "
               f"{row['ns_per_particle_step']:6.2f} ns "

@@ -17,7 +17,7 @@
 #    git commit, ns per particle-step);
 # 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some
 #    of "ceilings dualsphysics scaling speedup floor stages speedup3d memory onepass
-#    pairqueue cells"; the default leaves out the last four), into a scratch folder
+#    pairqueue cells skin"; the default leaves out the last five), into a scratch folder
 #    (TWINSPH_BENCH_DIR to keep it), packed after each one into $OUT/bench_results.tar.gz
 #    (the device returns at most 8 files), their log in $OUT/bench.log: the card's ceilings
 #    (benchmarks/ceilings.py), the GPU scaling study in 2D (1e4..1e7) and 3D (1e4..5e6)
@@ -33,7 +33,10 @@
 #    PairQueue; TWINSPH_PAIR_BATCHES, TWINSPH_PAIRQUEUE_DIMS and
 #    TWINSPH_PAIRQUEUE_BOUNDARIES narrow it; TWINSPH_MEMORY_1E7_GATHERS="" leaves out the
 #    1e7 runs). "cells": the one-pass dam breaks of benchmarks/dualsphysics.py on cells of
-#    2h and of h (cells_per_support 1 and 2; TWINSPH_CELLS_DIMS narrows it; ~2 min).
+#    2h and of h (cells_per_support 1 and 2; TWINSPH_CELLS_DIMS narrows it; ~2 min). "skin":
+#    the one-pass dam breaks with a table skin (table_skin 0 to 0.3 h in 2D, 0 and 0.1 in
+#    3D; TWINSPH_SKINS_2D, TWINSPH_SKINS_3D, TWINSPH_SKIN_CELLS_2D, TWINSPH_SKIN_CELLS_3D),
+#    timed after TWINSPH_SKIN_DEVELOPED (0.2) simulated seconds of flow (~4 min).
 #    TWINSPH_BENCH_SIZES="" leaves out step 4. TWINSPH_GIT_COMMIT names the
 #    commit where the machine has no git.
 set -uo pipefail
@@ -254,6 +257,19 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
             timeout 240 python -m benchmarks.dualsphysics --dims ${TWINSPH_CELLS_DIMS:-3 2} \
                 --integrators verlet-dualsphysics --boundaries repulsive \
                 --cells-per-support 1 2 --out "$BENCH/dualsphysics-cells.json"
+            pack
+        fi
+        if wants skin; then  # DualSPHysics's dam breaks with tables kept (table_skin)
+            # shellcheck disable=SC2086  # the skins are words
+            timeout 200 python -m benchmarks.dualsphysics --dims 2 \
+                --integrators verlet-dualsphysics --cells-per-support ${TWINSPH_SKIN_CELLS_2D:-2 1} \
+                --table-skins ${TWINSPH_SKINS_2D:-0 0.1 0.2 0.3} \
+                --developed "${TWINSPH_SKIN_DEVELOPED:-0.2}" --out "$BENCH/dualsphysics-skin-2d.json"
+            # shellcheck disable=SC2086
+            timeout 150 python -m benchmarks.dualsphysics --dims 3 \
+                --integrators verlet-dualsphysics --cells-per-support ${TWINSPH_SKIN_CELLS_3D:-3} \
+                --table-skins ${TWINSPH_SKINS_3D:-0 0.1} \
+                --developed "${TWINSPH_SKIN_DEVELOPED:-0.2}" --out "$BENCH/dualsphysics-skin-3d.json"
             pack
         fi
         if wants memory; then  # issue 6: bytes per particle of a 3D float32 scene, 1e8 on one card

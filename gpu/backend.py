@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..faults import NO_FAULT
-from ..grid import make_grid, n_cells
+from ..grid import keeps_table, make_grid, n_cells
 from ..particles import FLUID, Bodies, Particles
 from ..plan import StagePlan
 from ..scene import Parameters
@@ -67,7 +67,8 @@ class GpuBackend:
         self.plan = plan
         self.device = device_name()
         lo, hi = domain
-        self.grid = make_grid(lo, hi, params.support, params.periodic, params.cells_per_support)
+        self.grid = make_grid(lo, hi, params.support, params.periodic, params.cells_per_support,
+                              params.skin)
         cells = n_cells(self.grid)
         if cells >= 2**31 - 1:
             raise MemoryError(
@@ -79,7 +80,8 @@ class GpuBackend:
         self.fields = particle_fields(
             particles.dim, self.real, plan.has_frames, plan.has_bodies,
             params.integrator, params.shifting, params.density_method == "summation",
-            uniform_mass=self.kind_masses is not None, frames_by_id=frames_by_id)
+            uniform_mass=self.kind_masses is not None, frames_by_id=frames_by_id,
+            table_skin=params.skin > 0)
         self.gather = gather_mode(particles.n)
         self.memory_needed = check_device_memory(
             particles.n, len(boundary_rows(particles.kind)), cells, self.fields, self.gather,
@@ -104,6 +106,8 @@ class GpuBackend:
                                            np.uint64))
         self.fault_time_step_calls: int | None = None
         self.lost_count = cupy.zeros(1, cupy.int32)
+        self.table_builds = 0
+        self._largest2 = cupy.zeros(1, cupy.uint64)  # table.cu largest_displacement
         n_blocks = advect_module.MAX_REDUCE_BLOCKS
         self.block_acc2 = cupy.zeros(n_blocks, cupy.float64)
         self.block_visc = cupy.zeros(n_blocks, cupy.float64)
@@ -138,9 +142,26 @@ class GpuBackend:
 
     # ------------------------------------------------------------------ stages
     def build_table(self) -> None:
+        """The cell table of the positions as they stand, or, with a table skin, the last
+        one while it still lists every pair (`table_is_kept`; the watch runs either way)."""
+        if self.table_is_kept():
+            table_module.watch(self.kernels["table"], self.particles, self.phys_buffer,
+                               self.grid_buffer, self.fault)
+            return
         table_module.build_table(self.kernels["table"], self.particles, self.grid_buffer,
                                  self.phys_buffer, self.lost_count, self.fault,
                                  self.params.on_leave == "drop")
+        self.table_builds += 1
+
+    def table_is_kept(self) -> bool:
+        """reference/backend.py table_is_kept: built with a skin, and no particle has moved
+        more than half of it since, nor left the grid. The host reads the displacement:
+        a step with a skin waits once for the device."""
+        if not self.particles.has("x_built") or self.table_builds == 0:
+            return False
+        moved = table_module.largest_displacement(self.kernels["table"], self.particles,
+                                                  self.grid_buffer, self._largest2)
+        return keeps_table(moved, self.params.skin)
 
     def compute_density_pressure(self, density_step=0.0) -> None:
         density_module.compute_density_pressure(self.kernels["density"], self.particles,
@@ -182,6 +203,8 @@ class GpuBackend:
         from .graph import StepGraph, graphs_enabled
 
         if self.plan.one_pass:  # its Euler steps fall on every 40th: no fixed pair of steps
+            return None
+        if self.particles.has("x_built"):  # whether a step sorts is the host's call
             return None
         return StepGraph(self.particles) if graphs_enabled(self.particles.n) else None
 
@@ -273,6 +296,8 @@ class GpuBackend:
             else:  # a term this scene does not run: the reference's placeholder shape
                 out[name] = np.zeros((st.n, st.dim) if name == "contact_acc" else (1, st.dim))
         out["lost"] = np.array(self.lost)
+        if st.has("x_built"):  # reference/backend.py restart_state
+            out["x_built"] = st.to_scene_order("x_built")
         return out
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
@@ -298,6 +323,11 @@ class GpuBackend:
                                  f"expected {tuple(target.shape)}")
             loaded[name] = cupy.asarray(values.reshape(target.shape).astype(target.dtype))
         self.lost_count[...] = int(saved["lost"])
+        if st.has("x_built") and "x_built" in saved:
+            # the table of the positions it was built from (still in scene order here),
+            # then the positions of now (reference/backend.py restore)
+            loaded["x"] = st.x.copy()
+            st.x[...] = cupy.asarray(np.asarray(saved["x_built"]).astype(st.x.dtype))
         self.build_table()
         scene_index = st.original_id  # of each sorted row
         for name, values in loaded.items():

@@ -110,7 +110,8 @@ def first_boundary_id(kind: np.ndarray) -> int | None:
 
 def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
                     integrator: str, shifting: bool, summation: bool = False,
-                    uniform_mass: bool = False, frames_by_id: bool = False) -> list[Field]:
+                    uniform_mass: bool = False, frames_by_id: bool = False,
+                    table_skin: bool = False) -> list[Field]:
     """The device arrays of a scene's particles.
 
     m, the masses, only where some kind's particles differ in mass (not `uniform_mass`,
@@ -131,6 +132,9 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
     kernels read it of fluid particles only, which update_density_pressure rewrites after
     every sort, but state() returns it for every particle, and the p of walls, bodies and
     dropped particles is set once and never recomputed.
+
+    x_built, with a table skin (twinsph/grid.py): the positions the table was built from,
+    copied from x after each sort, so RECOMPUTED too (one buffer, in the sorted order).
 
     FRAME (walls or bodies): normal, tangent1, tangent2 (3D), spacing, curved, reached
     through the gathered frame_id."""
@@ -162,6 +166,8 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
         fields.append(Field("shift", dim, real, RECOMPUTED))
     if summation:
         fields.append(Field("rho_new", 0, real, RECOMPUTED))
+    if table_skin:
+        fields.append(Field("x_built", dim, real, RECOMPUTED))
     return fields
 
 

@@ -25,8 +25,8 @@ _PRAGMA_ONCE = re.compile(r"^\s*#pragma\s+once\s*$", re.M)
 
 #: The kernels of each stage's module.
 KERNELS = {
-    "table": ("calc_hash", "reorder_data", "find_cell_range", "watch", "count_pairs",
-              "list_pairs"),
+    "table": ("calc_hash", "reorder_data", "find_cell_range", "watch", "largest_displacement",
+              "count_pairs", "list_pairs"),
     "density": ("compute_density_rate", "update_density_pressure"),
     "force": ("compute_force",),
     "advect": ("advect", "fluid_time_step", "time_step"),

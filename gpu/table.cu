@@ -5,6 +5,8 @@
 //   reorder_data     gather every per-particle array into the sorted order
 //   find_cell_range  first and one-past-last sorted position of each cell
 //   watch            the first fault, by original index
+//   largest_displacement  how far the particles have moved since the table was built
+//                    (a table skin keeps the table while that is under half the skin)
 //   count_pairs, list_pairs   the neighbour pairs, for tests
 // The state stays in sorted order between steps (DualSPHysics style); `original_id` maps a
 // sorted position back to the particle's index in the scene.
@@ -162,6 +164,48 @@ extern "C" __global__ void watch(
     }
     if (code == NO_FAULT && cell_of(x, kind, i, *grid) < 0) code = LEFT_DOMAIN;
     if (code != NO_FAULT) record_fault(fault, original_id[i], code);
+}
+
+// With a table skin (twinsph/grid.py): the farthest any active particle has moved since
+// the table was built, squared, into *largest2 as the bits of a double (non-negative
+// doubles order as their bits do, so atomicMax on the bits is the max), or +inf if one
+// now lies outside the grid or is not finite (reference/table.py largest_displacement).
+// In float64 whatever REAL is, as the reference measures it. *largest2 is zeroed before.
+#define DISPLACEMENT_THREADS 256
+extern "C" __global__ void largest_displacement(
+    const REAL* __restrict__ x,             // input: (n, DIM) positions now
+    const REAL* __restrict__ x_built,       // input: (n, DIM) positions at the last build
+    const signed char* __restrict__ kind,   // input: (n,)
+    const Grid* __restrict__ grid,          // input: the cell grid
+    unsigned long long* __restrict__ largest2,  // input/output: () max squared move [m^2]
+    int n)                                  // input: particle count
+{
+    __shared__ double block_s[DISPLACEMENT_THREADS];
+    const Grid G = *grid;
+    double largest = 0.0;
+    for (int i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x) {
+        if (kind[i] == LOST) continue;
+        if (cell_hash_of(x, i, G) < 0) {
+            largest = INFINITY;
+            continue;
+        }
+        double d2 = 0.0;
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) {
+            double d = (double)x[i * DIM + k] - (double)x_built[i * DIM + k];
+            d2 += d * d;
+        }
+        if (d2 > largest) largest = d2;
+    }
+    block_s[threadIdx.x] = largest;
+    __syncthreads();
+    for (int half = DISPLACEMENT_THREADS / 2; half > 0; half /= 2) {
+        if (threadIdx.x < half && block_s[threadIdx.x + half] > block_s[threadIdx.x])
+            block_s[threadIdx.x] = block_s[threadIdx.x + half];
+        __syncthreads();
+    }
+    if (threadIdx.x == 0 && block_s[0] > 0.0)
+        atomicMax(largest2, (unsigned long long)__double_as_longlong(block_s[0]));
 }
 
 // Pairs a != b with r_ab < 2h through the table (reference/table.py table_pairs); a lies

@@ -23,6 +23,8 @@ import os
 import numpy as np
 
 THREADS = 256
+DISPLACEMENT_THREADS = 256  # table.cu DISPLACEMENT_THREADS
+MAX_DISPLACEMENT_BLOCKS = 1024
 #: TWINSPH_CELL_ORDER=morton sorts the cells along a Z-order curve (for comparisons).
 CELL_ORDERS = ("row-major", "morton")
 
@@ -49,7 +51,8 @@ def blocks_for(n: int, threads: int = THREADS) -> int:
 
 def build_table(kernels, state, grid_buffer, phys_buffer, lost_count, fault, drop: bool) -> None:
     """Hash, sort and reorder the particles, then find each cell's range and watch for
-    faults. No host synchronisation: the sort is CuPy's (Thrust, par_nosync)."""
+    faults; with a table skin, keep the positions the table is built from (x_built). No
+    host synchronisation: the sort is CuPy's (Thrust, par_nosync)."""
     n = state.n
     blocks = (blocks_for(n),)
     kernels.calc_hash(blocks, (THREADS,), (
@@ -61,9 +64,29 @@ def build_table(kernels, state, grid_buffer, phys_buffer, lost_count, fault, dro
     kernels.find_cell_range(blocks, (THREADS,), (
         state.x, state.kind, state.original_id, grid_buffer, state.cell_start, state.cell_end,
         state.sorted_index, np.int32(n)))
-    kernels.watch(blocks, (THREADS,), (
+    if state.has("x_built"):
+        state.x_built.data.copy_from_device_async(state.x.data, state.x.nbytes)
+    watch(kernels, state, phys_buffer, grid_buffer, fault)
+
+
+def watch(kernels, state, phys_buffer, grid_buffer, fault) -> None:
+    """The step's watch for faults (every step, kept table or not)."""
+    n = state.n
+    kernels.watch((blocks_for(n),), (THREADS,), (
         state.x, state.v, state.rho, state.kind, state.original_id, phys_buffer, grid_buffer,
         fault, np.int32(n)))
+
+
+def largest_displacement(kernels, state, grid_buffer, largest2) -> float:
+    """The farthest a particle has moved since the table was built [m], or inf if one has
+    left the grid (reference/table.py largest_displacement). Read on the host: it waits
+    for the device's queue (the host decides whether the step sorts)."""
+    n = state.n
+    largest2.data.memset_async(0, largest2.nbytes)
+    blocks = min(MAX_DISPLACEMENT_BLOCKS, blocks_for(n, DISPLACEMENT_THREADS))
+    kernels.largest_displacement((blocks,), (DISPLACEMENT_THREADS,), (
+        state.x, state.x_built, state.kind, grid_buffer, largest2, np.int32(n)))
+    return math.sqrt(float(largest2.get().view(np.float64)[0]))
 
 
 def neighbour_pairs(kernels, state, grid_buffer, phys_buffer) -> np.ndarray:

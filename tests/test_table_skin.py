@@ -17,7 +17,14 @@ from twinsph import cases
 from twinsph.checkpoint import write_checkpoint
 from twinsph.grid import MAX_CELLS_PER_SUPPORT, MAX_TABLE_SKIN, keeps_table, stencil_reach
 from twinsph.particles import FLUID, LOST
-from twinsph.reference.table import brute_force_pairs, largest_displacement, make_grid
+from twinsph.reference.table import (
+    brute_force_pairs,
+    build_table,
+    largest_displacement,
+    make_grid,
+    n_cells,
+    table_pairs,
+)
 
 
 def _sorted(pairs: np.ndarray) -> np.ndarray:
@@ -61,6 +68,54 @@ def test_largest_displacement_skips_lost_and_sees_particles_leave_the_grid():
     assert largest_displacement(now, built, kind, grid) == math.inf
     now[1] = (math.nan, 0.2)
     assert largest_displacement(now, built, kind, grid) == math.inf
+
+
+def _kept_table_pairs(built, now, support, skin, n, dim):
+    """The pairs a table built at `built` lists for the particles at `now`."""
+    grid = make_grid(np.zeros(dim), np.ones(dim), support, (), n, skin)
+    count = len(built)
+    head = np.full(n_cells(grid), -1, np.int64)
+    next_in_cell = np.full(count, -1, np.int64)
+    cell_of = np.full(count, -1, np.int64)
+    build_table(built, np.full(count, FLUID, np.int8), grid, head, next_in_cell, cell_of)
+    return table_pairs(now, grid, head, next_in_cell, cell_of)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, MAX_CELLS_PER_SUPPORT),
+       dim=st.sampled_from([2, 3]), skin=st.floats(0.02, MAX_TABLE_SKIN))
+def test_a_table_lists_every_pair_after_moves_of_up_to_half_the_skin(seed, n, dim, skin):
+    """Each particle moved by up to s/2 in its own direction (neighbours moving apart or
+    together by up to s): the table of the old positions still lists exactly the pairs
+    inside the support."""
+    rng = np.random.default_rng(seed)
+    h = 0.05
+    built = rng.uniform(0.15, 0.85, (300 if dim == 2 else 600, dim))
+    step = rng.normal(size=built.shape)
+    step *= (0.5 * skin * h * rng.uniform(0.0, 1.0, (len(built), 1))
+             / np.linalg.norm(step, axis=1, keepdims=True))
+    now = built + step
+    exact = brute_force_pairs(now, np.ones(len(now), np.bool_), np.zeros(dim, np.int8),
+                              np.ones(dim), 2 * h)
+    kept = _kept_table_pairs(built, now, 2 * h, skin * h, n, dim)
+    assert np.array_equal(_sorted(kept), _sorted(exact))
+
+
+def test_moves_beyond_half_the_skin_can_lose_a_pair():
+    """Why the rule is s/2: two particles just over 2h + s apart at the build, in cells a
+    stencil apart, each moving s/2 and a little more towards the other, end inside the
+    support, and the table of the old positions misses them."""
+    h, skin = 0.05, 0.01
+    edge = 2 * h + skin
+    gap = 1e-4
+    built = np.array([[edge - gap, 0.5], [2 * edge + gap, 0.5]])  # in cells 0 and 2
+    towards = 0.5 * skin + 2 * gap
+    now = built + np.array([[towards, 0.0], [-towards, 0.0]])
+    assert np.linalg.norm(now[1] - now[0]) < 2 * h
+    assert len(_kept_table_pairs(built, now, 2 * h, skin, 1, 2)) == 0
+    assert not keeps_table(largest_displacement(now, built, np.full(2, FLUID, np.int8),
+                                                make_grid((0, 0), (1, 1), 2 * h, (), 1, skin)),
+                           skin)
 
 
 @pytest.mark.parametrize("integrator", ["verlet-dualsphysics", "verlet", "predictor-corrector"])
