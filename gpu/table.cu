@@ -186,7 +186,7 @@ extern "C" __global__ void largest_displacement(
     for (int i = blockIdx.x * blockDim.x + threadIdx.x; i < n; i += gridDim.x * blockDim.x) {
         if (kind[i] == LOST) continue;
         if (cell_hash_of(x, i, G) < 0) {
-            largest = INFINITY;
+            largest = __longlong_as_double(0x7ff0000000000000LL);  // +inf (NVRTC has no INFINITY)
             continue;
         }
         double d2 = 0.0;
