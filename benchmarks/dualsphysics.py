@@ -48,22 +48,24 @@ TARGET_SHARE = 0.5
 
 
 def scene_for(dim: int, integrator: str, boundary: str = "repulsive", cells_per_support: int = 1,
-              table_skin: float = 0.0):
+              table_skin: float = 0.0, delta_lagged: bool = False):
     ref = DUALSPHYSICS[dim]
     return cases.get("dam-break", dim, **SCENES[dim], kernel=ref["kernel"],
                      h_over_dx=ref["h_over_dx"], c0=ref["c0"], integrator=integrator,
                      boundary=boundary, cells_per_support=cells_per_support,
-                     table_skin=table_skin)
+                     table_skin=table_skin, delta_lagged=delta_lagged)
 
 
 def measure(dim: int, integrator: str, precision: str, min_time: float,
             boundary: str = "repulsive", cells_per_support: int = 1, table_skin: float = 0.0,
-            developed: float = 0.0) -> dict:
+            developed: float = 0.0, delta_lagged: bool = False) -> dict:
     """One scene timed (benchmarks/timing.py) after `developed` simulated seconds of flow
     (the table skin keeps the table for fewer steps where the flow is fast; from t = 0 the
-    still column would flatter it)."""
-    sim = build(scene_for(dim, integrator, boundary, cells_per_support, table_skin), "gpu",
-                precision)
+    still column would flatter it). `delta_lagged`: the density diffusion from rho^{n-1},
+    without which the float32 one-pass 2D dam break stops near t = 0.07 s (the leapfrog's
+    computational mode, benchmarks/NOTES.md)."""
+    sim = build(scene_for(dim, integrator, boundary, cells_per_support, table_skin,
+                          delta_lagged), "gpu", precision)
     if developed > 0:
         sim.run(developed, progress=False)
     sim._read_clock()
@@ -76,6 +78,7 @@ def measure(dim: int, integrator: str, precision: str, min_time: float,
     ref = DUALSPHYSICS[dim]
     row = {"dim": dim, "integrator": integrator, "boundary": boundary,
            "cells_per_support": cells_per_support, "table_skin_h": table_skin,
+           "delta_lagged": delta_lagged,
            "timed_from_t_s": t0, "table_builds_per_step": (sim.backend.table_builds
                                                            - builds0) / steps,
            "precision": precision, "n_particles": n,
@@ -102,6 +105,8 @@ def main(argv=None) -> int:
                         help="table_skin values [h] (twinsph/grid.py)")
     parser.add_argument("--developed", type=float, default=0.0,
                         help="simulated seconds run before the timing [s]")
+    parser.add_argument("--delta-lagged", action="store_true",
+                        help="the density diffusion from rho^{n-1} (scene delta_lagged)")
     parser.add_argument("--precision", default="float32")
     parser.add_argument("--min-time", type=float, default=1.0)
     parser.add_argument("--out", default=None, help="JSON file or folder")
@@ -119,7 +124,7 @@ def main(argv=None) -> int:
             for cells in args.cells_per_support for skin in args.table_skins]
     for dim, integrator, boundary, cells, skin in runs:
         row = measure(dim, integrator, args.precision, args.min_time, boundary, cells, skin,
-                      args.developed)
+                      args.developed, args.delta_lagged)
         record["rows"].append(row)
         ref = DUALSPHYSICS[dim]
         print(f"{dim}D {integrator:>19} {boundary:>9} cells 2h/{cells} skin {skin:g} h "

@@ -36,7 +36,8 @@
 #    2h and of h (cells_per_support 1 and 2; TWINSPH_CELLS_DIMS narrows it; ~2 min). "skin":
 #    the one-pass dam breaks with a table skin (table_skin 0 to 0.3 h in 2D, 0 and 0.1 in
 #    3D; TWINSPH_SKINS_2D, TWINSPH_SKINS_3D, TWINSPH_SKIN_CELLS_2D, TWINSPH_SKIN_CELLS_3D),
-#    timed after TWINSPH_SKIN_DEVELOPED (0.2) simulated seconds of flow (~4 min).
+#    timed after TWINSPH_SKIN_DEVELOPED (0.2) simulated seconds of flow (~4 min); in 2D
+#    with delta_lagged, without which the float32 one-pass run stops near t = 0.07 s.
 #    TWINSPH_BENCH_SIZES="" leaves out step 4. TWINSPH_GIT_COMMIT names the
 #    commit where the machine has no git.
 set -uo pipefail
@@ -263,7 +264,7 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
             # shellcheck disable=SC2086  # the skins are words
             timeout 200 python -m benchmarks.dualsphysics --dims 2 \
                 --integrators verlet-dualsphysics --cells-per-support ${TWINSPH_SKIN_CELLS_2D:-2 1} \
-                --table-skins ${TWINSPH_SKINS_2D:-0 0.1 0.2 0.3} \
+                --table-skins ${TWINSPH_SKINS_2D:-0 0.1 0.2 0.3} --delta-lagged \
                 --developed "${TWINSPH_SKIN_DEVELOPED:-0.2}" --out "$BENCH/dualsphysics-skin-2d.json"
             # shellcheck disable=SC2086
             timeout 150 python -m benchmarks.dualsphysics --dims 3 \
