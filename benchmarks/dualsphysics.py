@@ -2,7 +2,7 @@
 
     python -m benchmarks.dualsphysics [--dims 2 3] [--integrators verlet verlet-dualsphysics]
         [--boundaries repulsive dbc] [--cells-per-support 1 2] [--table-skins 0 0.2]
-        [--developed 0.3]
+        [--developed 0.3] [--whole-run 0.3] [--delta-lagged]
 
 DualSPHysics v5.4 on an H200, float32, CFL 0.2, delta-SPH 0.1, one force evaluation per
 step (issue 6): 2D, 505,001 particles (500,000 fluid), Wendland, h/dp = 1.414, c0 = 88.5 m/s:
@@ -33,7 +33,7 @@ import argparse
 from twinsph import cases
 
 from .record import run_record, write_record
-from .timing import build, time_steps
+from .timing import build, synchronize, time_steps
 
 #: DualSPHysics v5.4 on an H200 (issue 6): its figures, and the scene that matches each.
 DUALSPHYSICS = {
@@ -93,6 +93,33 @@ def measure(dim: int, integrator: str, precision: str, min_time: float,
     return row
 
 
+def whole_run(dim: int, integrator: str, precision: str, t_end: float,
+              boundary: str = "repulsive", cells_per_support: int = 1, table_skin: float = 0.0,
+              delta_lagged: bool = False) -> dict:
+    """Wall time of a whole run from t = 0 to t_end as the driver runs it (its read
+    interval, no stage timers), over the simulated time: DualSPHysics's figure is a whole
+    run's too. The still start, the collapse and the surge all count."""
+    import time
+
+    sim = build(scene_for(dim, integrator, boundary, cells_per_support, table_skin,
+                          delta_lagged), "gpu", precision)
+    steps0, builds0 = sim.steps, sim.backend.table_builds
+    start = time.perf_counter()
+    sim.run(t_end, progress=False)
+    synchronize(sim)
+    wall = time.perf_counter() - start
+    steps = sim.steps - steps0
+    n = sim.particle_counts["total"]
+    return {"dim": dim, "integrator": integrator, "boundary": boundary,
+            "cells_per_support": cells_per_support, "table_skin_h": table_skin,
+            "delta_lagged": delta_lagged, "precision": precision, "n_particles": n,
+            "whole_run_to_s": sim.t, "steps": steps, "wall_s": wall,
+            "table_builds_per_step": (sim.backend.table_builds - builds0) / steps,
+            "mean_dt_s": sim.t / steps, "seconds_per_step": wall / steps,
+            "ns_per_particle_step": wall / steps / n * 1e9,
+            "wall_s_per_simulated_s": wall / sim.t}
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dims", type=int, nargs="*", choices=(2, 3), default=[2, 3])
@@ -105,6 +132,8 @@ def main(argv=None) -> int:
                         help="table_skin values [h] (twinsph/grid.py)")
     parser.add_argument("--developed", type=float, default=0.0,
                         help="simulated seconds run before the timing [s]")
+    parser.add_argument("--whole-run", type=float, default=0.0,
+                        help="instead of timing steps, time whole runs from t = 0 to this [s]")
     parser.add_argument("--delta-lagged", action="store_true",
                         help="the density diffusion from rho^{n-1} (scene delta_lagged)")
     parser.add_argument("--precision", default="float32")
@@ -123,6 +152,16 @@ def main(argv=None) -> int:
             for boundary in args.boundaries for integrator in args.integrators
             for cells in args.cells_per_support for skin in args.table_skins]
     for dim, integrator, boundary, cells, skin in runs:
+        if args.whole_run > 0:
+            row = whole_run(dim, integrator, args.precision, args.whole_run, boundary, cells,
+                            skin, args.delta_lagged)
+            record["rows"].append(row)
+            print(f"{dim}D {integrator:>19} {boundary:>9} cells 2h/{cells} skin {skin:g} h "
+                  f"whole run to t = {row['whole_run_to_s']:.3g} s: {row['steps']} steps, "
+                  f"{row['wall_s']:.1f} s, {row['ns_per_particle_step']:.2f} ns per "
+                  f"particle-step, {row['wall_s_per_simulated_s']:.1f} s per simulated s, "
+                  f"{row['table_builds_per_step']:.2f} builds a step", flush=True)
+            continue
         row = measure(dim, integrator, args.precision, args.min_time, boundary, cells, skin,
                       args.developed, args.delta_lagged)
         record["rows"].append(row)
