@@ -70,6 +70,7 @@ def measure(dim: int, integrator: str, precision: str, min_time: float,
         sim.run(developed, progress=False)
     sim._read_clock()
     t0, steps0, builds0 = sim.t, sim.steps, sim.backend.table_builds
+    redos0 = sim.backend.table_redos
     timing = time_steps(sim, min_time=min_time)
     sim._read_clock()
     steps = sim.steps - steps0
@@ -81,6 +82,7 @@ def measure(dim: int, integrator: str, precision: str, min_time: float,
            "delta_lagged": delta_lagged,
            "timed_from_t_s": t0, "table_builds_per_step": (sim.backend.table_builds
                                                            - builds0) / steps,
+           "table_redos_per_step": (sim.backend.table_redos - redos0) / steps,
            "precision": precision, "n_particles": n,
            "n_fluid": sim.particle_counts["fluid"], "mean_dt_s": mean_dt,
            "ns_per_particle_step": timing["seconds_per_step"] / n * 1e9,
@@ -115,6 +117,7 @@ def whole_run(dim: int, integrator: str, precision: str, t_end: float,
             "delta_lagged": delta_lagged, "precision": precision, "n_particles": n,
             "whole_run_to_s": sim.t, "steps": steps, "wall_s": wall,
             "table_builds_per_step": (sim.backend.table_builds - builds0) / steps,
+            "table_redos_per_step": sim.backend.table_redos / steps,
             "mean_dt_s": sim.t / steps, "seconds_per_step": wall / steps,
             "ns_per_particle_step": wall / steps / n * 1e9,
             "wall_s_per_simulated_s": wall / sim.t}
@@ -160,7 +163,8 @@ def main(argv=None) -> int:
                   f"whole run to t = {row['whole_run_to_s']:.3g} s: {row['steps']} steps, "
                   f"{row['wall_s']:.1f} s, {row['ns_per_particle_step']:.2f} ns per "
                   f"particle-step, {row['wall_s_per_simulated_s']:.1f} s per simulated s, "
-                  f"{row['table_builds_per_step']:.2f} builds a step", flush=True)
+                  f"{row['table_builds_per_step']:.2f} builds and "
+                  f"{row['table_redos_per_step']:.3f} redone a step", flush=True)
             continue
         row = measure(dim, integrator, args.precision, args.min_time, boundary, cells, skin,
                       args.developed, args.delta_lagged)
@@ -168,7 +172,7 @@ def main(argv=None) -> int:
         ref = DUALSPHYSICS[dim]
         print(f"{dim}D {integrator:>19} {boundary:>9} cells 2h/{cells} skin {skin:g} h "
               f"(t {row['timed_from_t_s']:.3g} s, {row['table_builds_per_step']:.2f} builds "
-              "a step) "
+              f"and {row['table_redos_per_step']:.3f} redone a step) "
               f"N={row['n_particles']:>9} "
               f"{row['seconds_per_step'] * 1e3:7.3f} ms/step "
               f"{row['ns_per_particle_step']:6.2f} ns "

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..faults import NO_FAULT
-from ..grid import keeps_table, make_grid, n_cells
+from ..grid import keeps_table, make_grid, n_cells, rebuilds_early
 from ..particles import FLUID, Bodies, Particles
 from ..plan import StagePlan
 from ..scene import Parameters
@@ -106,8 +106,15 @@ class GpuBackend:
                                            np.uint64))
         self.fault_time_step_calls: int | None = None
         self.lost_count = cupy.zeros(1, cupy.int32)
+        # the table skin (reference/backend.py): builds, the last two displacements measured
+        # since the build [m], and tables kept on trust that had to be built after all
         self.table_builds = 0
+        self.moved = (0.0, 0.0)
+        self.table_redos = 0
         self._largest2 = cupy.zeros(1, cupy.uint64)  # table.cu largest_displacement
+        self._moved_word = cupy.cuda.alloc_pinned_memory(8)  # its copy on the host
+        self._moved_ready = cupy.cuda.Event()
+        self._on_trust = False
         n_blocks = advect_module.MAX_REDUCE_BLOCKS
         self.block_acc2 = cupy.zeros(n_blocks, cupy.float64)
         self.block_visc = cupy.zeros(n_blocks, cupy.float64)
@@ -143,25 +150,68 @@ class GpuBackend:
     # ------------------------------------------------------------------ stages
     def build_table(self) -> None:
         """The cell table of the positions as they stand, or, with a table skin, the last
-        one while it still lists every pair (`table_is_kept`; the watch runs either way)."""
-        if self.table_is_kept():
-            table_module.watch(self.kernels["table"], self.particles, self.phys_buffer,
-                               self.grid_buffer, self.fault)
+        one while it still lists every pair (reference/backend.py table_is_kept; the watch
+        runs either way). The measure of the moves is queued on the device; under the
+        one-pass integrator the host does not wait for it: the table is kept on trust and
+        the pass queued, and `_check_kept_table`, before anything reads the pass, builds
+        the table and runs the pass again if the measure says so. The other integrators'
+        evaluations advance the density, so they wait for the measure instead."""
+        if self._may_keep_table():
+            self._measure_displacement()
+            if self.plan.one_pass or self._measured_keeps():
+                self._on_trust = self.plan.one_pass
+                table_module.watch(self.kernels["table"], self.particles, self.phys_buffer,
+                                   self.grid_buffer, self.fault)
+                return
+        self._rebuild_table()
+
+    def table_is_kept(self) -> bool:
+        """reference/backend.py table_is_kept, waiting for the device's measure."""
+        if not self._may_keep_table():
+            return False
+        self._measure_displacement()
+        return self._measured_keeps()
+
+    def _may_keep_table(self) -> bool:
+        """A table built with a skin whose moves' trend does not call for a rebuild now
+        (twinsph/grid.py rebuilds_early)."""
+        return (self.particles.has("x_built") and self.table_builds > 0
+                and not rebuilds_early(*self.moved, self.params.skin))
+
+    def _measure_displacement(self) -> None:
+        table_module.measure_displacement(self.kernels["table"], self.particles,
+                                          self.grid_buffer, self._largest2, self._moved_word)
+        self._moved_ready.record()
+
+    def _measured_keeps(self) -> bool:
+        """Wait for the queued measure; whether it keeps the table (twinsph/grid.py
+        keeps_table), noted in `moved` if so."""
+        self._moved_ready.synchronize()
+        moved = table_module.displacement_in(self._moved_word)
+        if not keeps_table(moved, self.params.skin):
+            return False
+        self.moved = (moved, self.moved[0])
+        return True
+
+    def _check_kept_table(self) -> None:
+        """The check of a table kept on trust (`build_table`), before the pass is read: if
+        the measure rejects the table, build it and run the pass again, which rewrites
+        every rate and pressure the first one wrote from the same state."""
+        if not self._on_trust:
             return
+        self._on_trust = False
+        if self._measured_keeps():
+            return
+        self.table_redos += 1
+        self._rebuild_table()
+        self.compute_rates()
+
+    def _rebuild_table(self) -> None:
         table_module.build_table(self.kernels["table"], self.particles, self.grid_buffer,
                                  self.phys_buffer, self.lost_count, self.fault,
                                  self.params.on_leave == "drop")
         self.table_builds += 1
-
-    def table_is_kept(self) -> bool:
-        """reference/backend.py table_is_kept: built with a skin, and no particle has moved
-        more than half of it since, nor left the grid. The host reads the displacement:
-        a step with a skin waits once for the device."""
-        if not self.particles.has("x_built") or self.table_builds == 0:
-            return False
-        moved = table_module.largest_displacement(self.kernels["table"], self.particles,
-                                                  self.grid_buffer, self._largest2)
-        return keeps_table(moved, self.params.skin)
+        self.moved = (0.0, 0.0)
 
     def compute_density_pressure(self, density_step=0.0) -> None:
         density_module.compute_density_pressure(self.kernels["density"], self.particles,
@@ -184,12 +234,14 @@ class GpuBackend:
 
     def advect(self, phase: str, dt, t=0.0) -> None:
         """One integrator phase of the fluid at simulated time t (for the settling damping)."""
+        self._check_kept_table()
         advect_module.advect(self.kernels["advect"], self.particles,
                              advect_module.PHASES[phase], self._scalar(dt), self._scalar(t),
                              self.params.damping_time, self.largest_move, self.fault,
                              self.params.rho0)
 
     def move_body(self, phase: str, dt) -> None:
+        self._check_kept_table()
         if self.rigid is None:
             return
         body_module.move_body(self.kernels["body"], self.particles, self.rigid,
@@ -216,6 +268,7 @@ class GpuBackend:
 
     def time_step(self):
         """dt [s] as a () float64 device array, computed on the device."""
+        self._check_kept_table()
         return advect_module.time_step(self.kernels["advect"], self.particles, self.params,
                                        self.rigid, self.block_acc2, self.block_visc, self.fault)
 
@@ -240,6 +293,7 @@ class GpuBackend:
 
     def state(self) -> tuple[Particles, Bodies]:
         """Host copies of the particles (scene order, float64) and bodies."""
+        self._check_kept_table()
         st = self.particles
         out = self.host_particles.copy()
         # m is not among them: no kernel writes it (and it lives on the device only where
@@ -262,16 +316,19 @@ class GpuBackend:
         import cupy
 
         st = self.particles
+        self._check_kept_table()
         held = (st.kind == FLUID) & (st.n_fluid_neighbours >= 3)
         front = cupy.where(held, st.x[:, 0], -cupy.inf).max()
         value = float(front)
         return value if value > -np.inf else float("nan")
 
     def fluid_neighbour_counts(self) -> np.ndarray:
+        self._check_kept_table()
         return self.particles.to_scene_order("n_fluid_neighbours").astype(np.int64)
 
     def derivatives(self) -> dict[str, np.ndarray]:
         """The last evaluation's rates in scene order, float64 (tests, comparisons)."""
+        self._check_kept_table()
         st = self.particles
         n, dim = st.n, st.dim
         contact = (st.to_scene_order("contact_acc") if st.has("contact_acc")
@@ -287,7 +344,9 @@ class GpuBackend:
 
     def restart_state(self) -> dict[str, np.ndarray]:
         """What a checkpoint needs beyond the particles and bodies (scene order): the last
-        evaluation's rates and neighbour counts, the shift, the lost count."""
+        evaluation's rates and neighbour counts, the shift, the lost count; with a table
+        skin, x_built and table_moved (reference/backend.py restart_state)."""
+        self._check_kept_table()
         st = self.particles
         out = {}
         for name in self._restart_fields():
@@ -296,8 +355,9 @@ class GpuBackend:
             else:  # a term this scene does not run: the reference's placeholder shape
                 out[name] = np.zeros((st.n, st.dim) if name == "contact_acc" else (1, st.dim))
         out["lost"] = np.array(self.lost)
-        if st.has("x_built"):  # reference/backend.py restart_state
+        if st.has("x_built"):
             out["x_built"] = st.to_scene_order("x_built")
+            out["table_moved"] = np.array(self.moved)
         return out
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
@@ -329,11 +389,14 @@ class GpuBackend:
             loaded["x"] = st.x.copy()
             st.x[...] = cupy.asarray(np.asarray(saved["x_built"]).astype(st.x.dtype))
         self.build_table()
+        if st.has("x_built") and "table_moved" in saved:
+            self.moved = tuple(float(m) for m in saved["table_moved"])
         scene_index = st.original_id  # of each sorted row
         for name, values in loaded.items():
             st.array(name)[...] = values[scene_index]
 
     def neighbour_pairs(self) -> np.ndarray:
         """(P, 2) ordered pairs within the support, found through the table (scene indices)."""
+        self._check_kept_table()
         return table_module.neighbour_pairs(self.kernels["table"], self.particles,
                                             self.grid_buffer, self.phys_buffer)

@@ -77,16 +77,22 @@ def watch(kernels, state, phys_buffer, grid_buffer, fault) -> None:
         fault, np.int32(n)))
 
 
-def largest_displacement(kernels, state, grid_buffer, largest2) -> float:
-    """The farthest a particle has moved since the table was built [m], or inf if one has
-    left the grid (reference/table.py largest_displacement). Read on the host: it waits
-    for the device's queue (the host decides whether the step sorts)."""
+def measure_displacement(kernels, state, grid_buffer, largest2, host_word) -> None:
+    """Queue the measure of the farthest move since the table was built (table.cu
+    largest_displacement, reference/table.py) and its copy into `host_word`, 8 bytes of
+    pinned host memory: read it (`displacement_in`) once the device has got that far."""
     n = state.n
     largest2.data.memset_async(0, largest2.nbytes)
     blocks = min(MAX_DISPLACEMENT_BLOCKS, blocks_for(n, DISPLACEMENT_THREADS))
     kernels.largest_displacement((blocks,), (DISPLACEMENT_THREADS,), (
         state.x, state.x_built, state.kind, grid_buffer, largest2, np.int32(n)))
-    return math.sqrt(float(largest2.get().view(np.float64)[0]))
+    largest2.data.copy_to_host_async(host_word.ptr, largest2.nbytes)
+
+
+def displacement_in(host_word) -> float:
+    """The farthest move [m] (inf: a particle has left the grid) that `measure_displacement`
+    copied into `host_word`."""
+    return math.sqrt(float(np.frombuffer(host_word, np.float64, 1)[0]))
 
 
 def neighbour_pairs(kernels, state, grid_buffer, phys_buffer) -> np.ndarray:

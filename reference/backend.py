@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from ..faults import MOVED_TOO_FAR, NO_FAULT
-from ..grid import keeps_table
+from ..grid import keeps_table, rebuilds_early
 from ..particles import Bodies, Particles
 from ..plan import StagePlan
 from ..scene import Parameters
@@ -63,6 +63,7 @@ class ReferenceBackend:
         # with a table skin: the positions at the last build, and how many builds there were
         self.x_built = self.particles.x.copy() if params.skin > 0 else None
         self.table_builds = 0
+        self.moved = (0.0, 0.0)  # the last two displacements measured since the build [m]
         self.drho = np.zeros(n)
         self.acc = np.zeros((n, dim))
         self.contact_acc = np.zeros((n, dim))
@@ -96,16 +97,24 @@ class ReferenceBackend:
         self.table_builds += 1
         if self.x_built is not None:
             self.x_built[...] = self.particles.x
+            self.moved = (0.0, 0.0)
 
     def table_is_kept(self) -> bool:
         """Whether the table built last still lists every pair inside the support: it was
-        built with a skin, and no particle has moved more than half of it since, nor left
-        the grid (twinsph/grid.py keeps_table)."""
+        built with a skin, the trend of the moves does not call for a rebuild now
+        (twinsph/grid.py rebuilds_early), and no particle has moved more than half the skin
+        since, nor left the grid (keeps_table)."""
         if self.x_built is None or self.table_builds == 0:
+            return False
+        last, before = self.moved
+        if rebuilds_early(last, before, self.params.skin):
             return False
         pt = self.particles
         moved = largest_displacement(pt.x, self.x_built, pt.kind, self.grid)
-        return keeps_table(moved, self.params.skin)
+        if not keeps_table(moved, self.params.skin):
+            return False
+        self.moved = (moved, last)
+        return True
 
     def rebuild_table(self) -> None:
         """Hash every particle into the lists (wrapped into the box on periodic axes first;
@@ -228,11 +237,12 @@ class ReferenceBackend:
         """What a checkpoint needs beyond the particles and bodies to continue the run
         bit-identically (`_restart_fields`) and the lost count; with a table skin, the
         positions the table was built from (x_built), so that the restart lists the
-        particles under the same cells."""
+        particles under the same cells, and the last two displacements (table_moved)."""
         out = {name: getattr(self, name).copy() for name in self._restart_fields()}
         out["lost"] = np.array(self.lost)
         if self.x_built is not None:
             out["x_built"] = self.x_built.copy()
+            out["table_moved"] = np.array(self.moved)
         return out
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
@@ -243,6 +253,7 @@ class ReferenceBackend:
             self.particles.x[...] = saved["x_built"]
             self.build_table()
             self.particles.x[...] = now
+            self.moved = tuple(float(m) for m in saved["table_moved"])
         else:
             self.build_table()  # the table and cell_of of the saved positions
         for name in self._restart_fields():

@@ -202,6 +202,17 @@ class HostPointer:
 
     copy_from_device = copy_from_device_async
 
+    def copy_to_host_async(self, target: int, size: int, stream=None) -> None:
+        ctypes.memmove(target, self.ptr, size)
+
+
+class PinnedHost(np.ndarray):
+    """Stands in for cupy.cuda.PinnedMemoryPointer: host bytes with their address (.ptr)."""
+
+    @property
+    def ptr(self) -> int:
+        return self.ctypes.data
+
 
 class HostArray(np.ndarray):
     """A NumPy array with CuPy's members that gpu/ uses: .data (a device pointer) and
@@ -534,6 +545,7 @@ def make_module() -> types.ModuleType:
     cuda.set_allocator = lambda allocator=None: None
     cuda.get_current_stream = lambda: _Stream()
     cuda.MemoryPointer = HostPointer
+    cuda.alloc_pinned_memory = lambda size: np.zeros(size, np.uint8).view(PinnedHost)
     cp.cuda = cuda
     return cp
 

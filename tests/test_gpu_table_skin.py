@@ -129,3 +129,34 @@ def test_gpu_restart_with_a_skin_is_bit_identical(tmp_path):
     a, b = whole.backend.state()[0], second.backend.state()[0]
     assert np.array_equal(a.x, b.x) and np.array_equal(a.v, b.v)
     assert np.array_equal(a.rho, b.rho)
+
+
+def test_a_table_kept_on_trust_that_fails_its_check_is_built_and_the_pass_run_again():
+    """One-pass: the table is kept on the trend of the moves, the pass queued, and the
+    measure read after. A particle that jumps past half the skin fails that check: the
+    table is built and the pass run again, giving the rates of a table built outright."""
+    from twinsph.gpu.backend import GpuBackend
+    from twinsph.particles import FLUID
+
+    scene = cases.get("dam-break", 2, dx=0.0146, table_skin=0.3,
+                      integrator="verlet-dualsphysics")
+    sim = Simulation(scene, backend="gpu", precision="float64")
+    for _ in range(3):
+        sim.step()
+    gpu = sim.backend
+    assert gpu.table_redos == 0
+    fluid_rows = np.flatnonzero(gpu.particles.kind.get() == FLUID)
+    row = int(fluid_rows[len(fluid_rows) // 2])
+    gpu.particles.x[row, 0] += 0.6 * sim.params.skin  # past half the skin in one go
+    gpu.build_table()  # kept on trust: the trend says the table lasts
+    assert gpu.table_redos == 0 and gpu._on_trust
+    gpu.compute_rates()
+    rates = gpu.derivatives()  # the check: built, and the pass run again
+    assert gpu.table_redos == 1 and not gpu._on_trust
+    particles, bodies = gpu.state()
+    fresh = GpuBackend(particles, bodies, sim.params, sim.plan, sim.domain, "float64")
+    fresh.build_table()
+    fresh.compute_rates()
+    expected = fresh.derivatives()
+    for name in ("acc", "drho", "visc_max"):
+        assert np.array_equal(rates[name], expected[name]), name

@@ -85,6 +85,16 @@ def stencil_reach(support, cell_size0):
     return int(math.ceil(support / cell_size0 - 1e-9))
 
 
+def rebuilds_early(last: float, before: float, skin: float) -> bool:
+    """Whether a table with a skin is rebuilt at once, unmeasured: the largest displacements
+    measured at the last two table calls since the build, `last` and `before` [m] (0 where
+    there was none), carried on one call at the same rate, pass half the skin. Both
+    backends apply it before `keeps_table`, so they rebuild on the same calls, and the GPU
+    can keep the table on trust and check it after the pass is queued (gpu/backend.py): a
+    check that fails costs that pass again, which the trend makes rare."""
+    return last + (last - before) > 0.5 * skin
+
+
 def keeps_table(largest_displacement: float, skin: float) -> bool:
     """Whether a table built with a skin of `skin` [m] still lists every neighbour pair once
     no particle has moved more than `largest_displacement` [m] since it was built: while
