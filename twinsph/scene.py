@@ -80,8 +80,9 @@ PARAMETER_DOCS: dict[str, str] = {
     "table_skin": "the neighbour table's skin, in units of h: cells of (2h + s)/n, and the "
     "table is kept from step to step while no particle has moved more than s/2 since it was "
     "built (a Verlet list's rule; twinsph/grid.py); 0 (default) rebuilds it every step. Up to "
-    "0.3. The same neighbours either way; on the GPU it saves the sort of most steps, which in "
-    "2D is a third of the step, while in 3D the wider cells cost about what it saves",
+    "0.3. The same neighbours either way; on the GPU it saves the sort of most steps: in the "
+    "2D one-pass dam break at 0.2, 0.83 -> 0.58 ns per particle-step; in 3D the wider cells "
+    "cost about what it saves",
     "damping_time": "settling phase [s]: for t < damping_time velocities are damped at a rate "
     "10/damping_time (1 - t/damping_time) that falls to zero; default 0 (off)",
 }
