@@ -158,10 +158,11 @@ class GpuBackend:
         evaluations advance the density, so they wait for the measure instead."""
         if self._may_keep_table():
             self._measure_displacement()
-            if self.plan.one_pass or self._measured_keeps():
-                self._on_trust = self.plan.one_pass
-                table_module.watch(self.kernels["table"], self.particles, self.phys_buffer,
-                                   self.grid_buffer, self.fault)
+            if self.plan.one_pass:
+                self._on_trust = True  # the watch waits for the check: a particle that has
+                return  # left the grid is dropped by the rebuild, not reported as a fault
+            if self._measured_keeps():
+                self._watch()
                 return
         self._rebuild_table()
 
@@ -194,17 +195,23 @@ class GpuBackend:
         return True
 
     def _check_kept_table(self) -> None:
-        """The check of a table kept on trust (`build_table`), before the pass is read: if
-        the measure rejects the table, build it and run the pass again, which rewrites
-        every rate and pressure the first one wrote from the same state."""
+        """The check of a table kept on trust (`build_table`), before the pass is read and
+        before time_step commits the step's faults: the watch if the measure keeps the
+        table; else the table built (with its watch) and the pass run again, which
+        rewrites every rate and pressure the first one wrote from the same state."""
         if not self._on_trust:
             return
         self._on_trust = False
         if self._measured_keeps():
+            self._watch()
             return
         self.table_redos += 1
         self._rebuild_table()
         self.compute_rates()
+
+    def _watch(self) -> None:
+        table_module.watch(self.kernels["table"], self.particles, self.phys_buffer,
+                           self.grid_buffer, self.fault)
 
     def _rebuild_table(self) -> None:
         table_module.build_table(self.kernels["table"], self.particles, self.grid_buffer,

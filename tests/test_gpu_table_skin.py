@@ -113,6 +113,23 @@ def test_a_particle_leaving_the_grid_is_dropped_as_on_the_reference():
     assert np.array_equal(gpu.backend.state()[0].kind, ref.backend.state()[0].kind)
 
 
+def test_a_particle_leaving_the_grid_under_a_table_kept_on_trust_is_dropped_not_a_fault():
+    """One-pass: the table is kept on trust, and a particle flung out of the grid meanwhile
+    fails the check. The rebuild drops it (on_leave='drop'), as on the reference, and no
+    watch reports it as having left the domain first."""
+    scene = cases.get("dam-break", 2, dx=0.0146, on_leave="drop", table_skin=0.3,
+                      integrator="verlet-dualsphysics")
+    top = scene.fluid_boxes[0].hi[1]
+    scene.add_fluid_particles([[0.05, top + 0.1]], [[0.0, 60.0]])
+    ref = Simulation(scene, backend="reference")
+    gpu = Simulation(scene, backend="gpu", precision="float64")
+    for sim in (ref, gpu):
+        sim.run(1e9, max_steps=150, progress=False)  # raises on a fault
+    assert ref.backend.lost == gpu.backend.lost == 1
+    assert gpu.backend.table_builds == ref.backend.table_builds
+    assert np.array_equal(gpu.backend.state()[0].kind, ref.backend.state()[0].kind)
+
+
 def test_gpu_restart_with_a_skin_is_bit_identical(tmp_path):
     scene = cases.get("dam-break", 2, dx=0.015, table_skin=0.3,
                       integrator="verlet-dualsphysics")
