@@ -164,7 +164,7 @@ class GpuBackend:
             if self._measured_keeps():
                 self._watch()
                 return
-        self._rebuild_table()
+        self.rebuild_table()
 
     def table_is_kept(self) -> bool:
         """reference/backend.py table_is_kept, waiting for the device's measure."""
@@ -206,14 +206,16 @@ class GpuBackend:
             self._watch()
             return
         self.table_redos += 1
-        self._rebuild_table()
+        self.rebuild_table()
         self.compute_rates()
 
     def _watch(self) -> None:
         table_module.watch(self.kernels["table"], self.particles, self.phys_buffer,
                            self.grid_buffer, self.fault)
 
-    def _rebuild_table(self) -> None:
+    def rebuild_table(self) -> None:
+        """Hash, sort and gather the particles into a new table (gpu/table.py build_table;
+        reference/backend.py rebuild_table)."""
         table_module.build_table(self.kernels["table"], self.particles, self.grid_buffer,
                                  self.phys_buffer, self.lost_count, self.fault,
                                  self.params.on_leave == "drop")
