@@ -154,8 +154,9 @@ class GpuBackend:
         runs either way). The measure of the moves is queued on the device; under the
         one-pass integrator the host does not wait for it: the table is kept on trust and
         the pass queued, and `_check_kept_table`, before anything reads the pass, builds
-        the table and runs the pass again if the measure says so. The other integrators'
-        evaluations advance the density, so they wait for the measure instead."""
+        the table and runs the pass again if the measure says so. Velocity Verlet's
+        evaluation advances the density, so it cannot run twice: it waits for the measure
+        instead, and so, for now, does the predictor-corrector's (whose could run twice)."""
         if self._may_keep_table():
             self._measure_displacement()
             if self.plan.one_pass:
