@@ -17,6 +17,7 @@ from ..plan import StagePlan
 from ..scene import Parameters
 from . import advect as advect_module
 from .advect import PHASES, fluid_time_step, time_step
+from .arrays import DensityRates, ForceRates, PairState, SurfaceFrames, Table
 from .body import body_time_step, move_body
 from .density import compute_density_pressure, tait_pressures
 from .force import compute_force
@@ -30,8 +31,8 @@ class ReferenceBackend:
     name = "reference"
     device = "CPU, one thread (Numba)"
     read_interval = 1  # the host owns the state: it can look at every step
-    # the Numba functions of the per-particle stages; reference/parallel.py puts their
-    # parallel compilations here
+    # the Numba functions of the per-particle stages; the multi-core backend (twinsph.cpu)
+    # puts its loops over the same per-particle functions here
     density_stage = staticmethod(compute_density_pressure)
     force_stage = staticmethod(compute_force)
     advect_stage = staticmethod(advect_module.advect)
@@ -68,8 +69,6 @@ class ReferenceBackend:
         self.acc = np.zeros((n, dim))
         self.contact_acc = np.zeros((n, dim))
         self.visc_max = np.zeros(n)
-        self.pressure_term = np.zeros(n)  # the force stage's p/rho^2 and m/rho a particle
-        self.volume = np.zeros(n)
         self.n_fluid_neighbours = np.zeros(n, np.int64)
         self.shift = np.zeros((n, dim) if self.phys.use_shifting else (1, dim))
         # the step's start (predictor-corrector) or the previous step (verlet-dualsphysics):
@@ -82,7 +81,6 @@ class ReferenceBackend:
                            np.zeros((nb, 4)), np.zeros((nb, 3)))
         self.lost = 0
         self.fault = (NO_FAULT, -1)
-        self.blocks = np.array([0, n], np.int64)  # the pair stages' particle loop: one block
         # original index of the particle in each storage slot: the identity here, always
         # (reference/parallel.py reorders the particles by cell); faults name this index
         self.rank = np.arange(n, dtype=np.int64)
@@ -127,27 +125,36 @@ class ReferenceBackend:
         if outside and self.params.on_leave == "drop":
             self.lost += drop_outside(pt.x, pt.v, pt.kind, self.cell_of)
 
-    def compute_density_pressure(self, density_step: float = 0.0) -> None:
+    # the arrays of the pair stages, grouped (reference/arrays.py)
+    def pair_state(self) -> PairState:
         pt = self.particles
-        self.density_stage(pt.x, pt.v, pt.rho, pt.m, pt.kind, self.grid, self.head,
-                           self.next_in_cell, self.cell_of, self.phys, density_step,
-                           self.drho, pt.p, self.n_fluid_neighbours, self.shift, self.blocks)
+        return PairState(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, self.rho_start)
+
+    def surface_frames(self) -> SurfaceFrames:
+        pt = self.particles
+        return SurfaceFrames(pt.normal, pt.tangent1, pt.tangent2, pt.spacing, pt.curved)
+
+    def table(self) -> Table:
+        return Table(self.grid, self.head, self.next_in_cell, self.cell_of)
+
+    def compute_density_pressure(self, density_step: float = 0.0) -> None:
+        # rho_new: the summed densities, written over rho once every sum is done
+        rho_new = np.empty(self.particles.n) if self.phys.summation else self.particles.rho
+        rates = DensityRates(self.drho, rho_new, self.n_fluid_neighbours, self.shift)
+        self.density_stage(self.pair_state(), self.table(), self.phys, density_step, rates)
 
     def compute_force(self) -> None:
-        pt = self.particles
-        self.force_stage(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, pt.normal,
-                         pt.tangent1, pt.tangent2, pt.spacing, pt.curved, self.grid, self.head,
-                         self.next_in_cell, self.cell_of, self.phys, self.pressure_term,
-                         self.volume, self.acc, self.contact_acc, self.visc_max, self.drho,
-                         self.n_fluid_neighbours, self.rho_start, self.blocks)
+        rates = ForceRates(self.acc, self.contact_acc, self.visc_max, self.drho,
+                           self.n_fluid_neighbours)
+        self.force_stage(self.pair_state(), self.surface_frames(), self.table(), self.phys,
+                         rates)
 
     def compute_rates(self) -> None:
         """The density rate and the force at the same positions, from the pressure of the
         density as it stands (integrator 'verlet-dualsphysics'): the Tait pressure, then the
         force stage, which with phys.one_pass also sums the continuity rate and counts the
         fluid neighbours in its walk (as the GPU's force kernel compiled with ONE_PASS)."""
-        pt = self.particles
-        self.pressure_stage(pt.rho, pt.kind, self.cell_of, self.phys, pt.p)
+        self.pressure_stage(self.pair_state(), self.table(), self.phys)
         self.compute_force()
 
     def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
@@ -158,11 +165,11 @@ class ReferenceBackend:
                                                        "verlet-euler"):
             share = 0.5 if phase == "kick" else 1.0
             damping = math.exp(-self.params.damping_rate(t) * share * dt)
-        first_far = self.advect_stage(
-            PHASES[phase], dt, pt.x, pt.v, pt.rho, self.acc, self.drho, pt.kind,
-            not self.phys.summation, damping, self.phys.use_shifting, self.shift,
-            self.largest_move, self.x_start, self.v_start, self.rho_start, self.rank,
-            self.phys.dbc, self.phys.rho0)
+        motion = advect_module.Motion(pt.x, pt.v, pt.rho, self.acc, self.drho, self.shift,
+                                      pt.kind)
+        start = advect_module.StepStart(self.x_start, self.v_start, self.rho_start)
+        first_far = self.advect_stage(PHASES[phase], dt, damping, self.largest_move, motion,
+                                      start, self.rank, self.phys)
         if first_far >= 0 and self.fault[0] == NO_FAULT:
             self.fault = (MOVED_TOO_FAR, int(first_far))
 

@@ -1,5 +1,5 @@
 """The Monaghan (2005) repulsive boundary law, one law for fluid-wall, fluid-body, body-wall
-and body-body contact (FORMULAS.md 6.2, the form PySPH's MonaghanBoundaryForce uses):
+and body-body contact (docs/theory.md section 6.2, the form PySPH's MonaghanBoundaryForce uses):
 
     f_a = m_k / (m_a + m_k) * Gamma(y) * chi(x) * n_k          (force per unit mass on a)
     y = r_ak . n_k (normal distance),  Gamma(y) = (beta / y) Phi(y / h),  beta = 0.02 c0^2
@@ -30,11 +30,14 @@ def monaghan_phi(q):
 
 
 @njit(cache=True, inline="always")
-def boundary_strength(rak, k, normal, tangent1, tangent2, spacing, curved, h, beta):
-    """Gamma(y) chi(x) for a particle at r_ak = r_a - r_k from boundary particle k [m/s^2].
+def boundary_strength(rak, k, frames, h, beta):
+    """Gamma(y) chi(x) for a particle at r_ak = r_a - r_k from boundary particle k [m/s^2],
+    k's surface frame in `frames` (reference/arrays.py SurfaceFrames).
 
     Zero on the far side of the surface (y <= 0) and beyond y = 2h.
     """
+    normal, tangent1, tangent2 = frames.normal, frames.tangent1, frames.tangent2
+    spacing, curved = frames.spacing, frames.curved
     dim = rak.shape[0]
     y = 0.0
     for d in range(dim):

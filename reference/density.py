@@ -1,206 +1,231 @@
 """compute_density_pressure: density (summation or continuity rate) and the Tait pressure.
 
-Only fluid particles carry SPH density; walls and bodies act through the repulsive force.
+Fluid particle a, over its fluid neighbours b, the sum of the pair terms below, each its own
+function, in this order (docs/theory.md sections 2 and 5):
+    shifting_gradient   V_b [1 + 0.2 (W_ab/W(dx))^4] grad_a W_ab       (Sun et al. 2017)
+    summation           rho_a = sum_b m_b W_ab, self included            (Monaghan 1992)
+ or continuity          drho_a/dt = sum_b m_b v_ab . grad_a W_ab        (Monaghan 1992)
+    density_diffusion   + delta h c0 V_b 2 (rho_a - rho_b) r_ab . grad_a W_ab / r_ab^2
+                        (Molteni & Colagrossi 2009; less its hydrostatic part, Fourtakas et
+                        al. 2019)
+then tait_pressure. Walls and bodies act through the force, except dynamic boundary
+particles (boundary 'dbc', Crespo et al. 2007): a wall particle is a continuity neighbour of
+the fluid, and its own density follows the continuity equation of the fluid around it
+(`wall_density_rate`).
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..particles import FLUID, WALL
+from .arrays import DensityRates, PairState, Table
 from .kernels import gradient_factor, kernel_w
-from .pair_loop import pair_loop
 from .periodic import pair_vector
-from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
+from .table import neighbour_cells, new_scratch
 from .vectors import difference_dot
+
+# ------------------------------------------------------------------ the pair terms
+
+
+@njit(cache=True, inline="always")
+def summation(rho_sum, m_b, q, phys):
+    """rho_sum + m_b W_ab, W at q = r_ab / h (Monaghan 1992)."""
+    return rho_sum + m_b * kernel_w(phys.kernel_id, q, phys.alpha_d)
+
+
+@njit(cache=True, inline="always")
+def continuity(rate, vdotr, f, m_b):
+    """rate + m_b v_ab . grad_a W_ab, with vdotr = v_ab . r_ab and f = (dW/dr)/r, so that
+    grad_a W_ab = f r_ab (Monaghan 1992). Also the whole term of a pair with a dynamic
+    boundary particle (Crespo et al. 2007: no diffusion with it)."""
+    return rate + m_b * vdotr * f
+
+
+@njit(cache=True, inline="always")
+def density_diffusion(rate, f, volume_b, diffused_a, diffused_b, rab, phys):
+    """rate + delta h c0 V_b 2 (rho_a - rho_b) f, the delta-SPH term of Molteni & Colagrossi
+    (2009), with V_b = m_b / rho_b and f r_ab^2 = r_ab . grad_a W_ab.
+
+    The difference is taken of diffused_a, diffused_b: rho_a, rho_b, or with delta_lagged
+    the previous step's densities (a damping term in the three-level step v^{n+1} = v^{n-1}
+    + 2 dt F^n grows the odd-even mode when evaluated at level n and damps it at level n-1,
+    as in DuFort-Frankel: docs, step 6). With delta_method 'fourtakas' the difference is
+    less its hydrostatic part rho0 [(1 + rho0 g . r_ab / B)^(1/gamma) - 1] (Fourtakas et al.
+    2019)."""
+    difference = diffused_a - diffused_b
+    if phys.hydrostatic_delta:
+        g_dot_r = 0.0
+        for k in range(rab.shape[0]):
+            g_dot_r += phys.gravity[k] * rab[k]
+        difference -= phys.rho0 * (
+            (1.0 + phys.rho0 * g_dot_r / phys.B) ** (1.0 / phys.gamma) - 1.0)
+    return rate + phys.delta * phys.h * phys.c0 * volume_b * 2.0 * difference * f
+
+
+@njit(cache=True, inline="always")
+def shifting_gradient(gradient, m_b, rho_b, r, q, rab, phys):
+    """gradient += V_b [1 + R (W_ab/W(dx))^n] grad_a W_ab, R = 0.2, n = 4: the concentration
+    gradient of the particle shift of Sun et al. (2017)."""
+    ratio = kernel_w(phys.kernel_id, q, phys.alpha_d) / phys.w_dx
+    weight = (m_b / rho_b) * (1.0 + 0.2 * ratio**4) * (
+        gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
+    )
+    for k in range(rab.shape[0]):
+        gradient[k] += weight * rab[k]
 
 
 @njit(cache=True, inline="always")
 def tait_pressure(rho, phys):
-    """p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994; FORMULAS.md 2)."""
+    """p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994; docs/theory.md section 2)."""
     return phys.B * ((rho / phys.rho0) ** phys.gamma - 1.0) + phys.p_background
 
 
-@njit(cache=True, inline="always")
-def add_continuity_pair(rate, vdotr, f, m_b, volume_b, diffused_a, diffused_b, rab, phys):
-    """`rate` plus the continuity pair term of fluid particle a and fluid neighbour b
-    (vdotr = v_ab . r_ab, f = (dW/dr)/r so that grad_a W_ab = f r_ab; volume_b = V_b =
-    m_b/rho_b):
-        m_b v_ab . grad_a W_ab
-        + delta h c0 V_b 2 (rho_a - rho_b) r_ab . grad W / r^2   (Molteni & Colagrossi 2009)
-    with the density difference less its hydrostatic part rho0 [(1 + rho0 g.r_ab / B)^(1/gamma)
-    - 1] for delta_method 'fourtakas' (Fourtakas et al. 2019). The difference is taken of
-    diffused_a, diffused_b: rho_a, rho_b, or with delta_lagged the previous step's densities
-    (a damping term in the three-level step v^{n+1} = v^{n-1} + 2 dt F^n grows the odd-even
-    mode when evaluated at level n and damps it at level n-1, as in DuFort-Frankel). The
-    terms are added one after the other, as the GPU's continuity.cuh adds them (which takes
-    rho_b and divides in the pair: docs, step 4). Used by `density_rates` and, for the
-    one-pass integrator, by reference/force.py (V_b from its `volume`)."""
-    rate += m_b * vdotr * f
-    if phys.use_delta:
-        difference = diffused_a - diffused_b
-        if phys.hydrostatic_delta:
-            g_dot_r = 0.0
-            for k in range(rab.shape[0]):
-                g_dot_r += phys.gravity[k] * rab[k]
-            difference -= phys.rho0 * (
-                (1.0 + phys.rho0 * g_dot_r / phys.B) ** (1.0 / phys.gamma) - 1.0)
-        rate += phys.delta * phys.h * phys.c0 * volume_b * 2.0 * difference * f
+# ------------------------------------------------------------------ the walks
+
+
+@njit(cache=True)
+def density_sums(a, state, table, phys, rates, scratch):
+    """The sums over the neighbours of fluid particle a into its rows of `rates`: the
+    continuity rate (drho) or the summed density (rho_new), the fluid neighbour count, the
+    shift. Reads the fluid neighbours and, with phys.dbc, the wall particles."""
+    x, v, rho, m, kind = state.x, state.v, state.rho, state.m, state.kind
+    grid = table.grid
+    rab, gradient = scratch.rab, scratch.gradient
+    support2 = phys.support * phys.support
+    rho_sum = m[a] * kernel_w(phys.kernel_id, 0.0, phys.alpha_d)  # the self term
+    rate = 0.0
+    count = 0
+    for k in range(x.shape[1]):
+        gradient[k] = 0.0
+    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    for c in range(n_near):
+        b = table.head[scratch.cells[c]]
+        while b >= 0:
+            fluid_b = kind[b] == FLUID
+            if b != a and (fluid_b or (kind[b] == WALL and phys.dbc)):
+                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                if r2 < support2 and not fluid_b:
+                    # a dynamic boundary particle: in the continuity sum as a particle at
+                    # rest, with no diffusion (not a fluid neighbour)
+                    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
+                                        phys.grad_norm)
+                    rate = continuity(rate, difference_dot(v, a, b, rab), f, m[b])
+                elif r2 < support2:
+                    r = np.sqrt(r2)
+                    q = r / phys.h
+                    count += 1
+                    if phys.use_shifting:
+                        shifting_gradient(gradient, m[b], rho[b], r, q, rab, phys)
+                    if phys.summation:
+                        rho_sum = summation(rho_sum, m[b], q, phys)
+                    else:
+                        f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
+                        rate = continuity(rate, difference_dot(v, a, b, rab), f, m[b])
+                        if phys.use_delta:
+                            rate = density_diffusion(rate, f, m[b] / rho[b], rho[a], rho[b],
+                                                     rab, phys)
+            b = table.next_in_cell[b]
+    rates.n_fluid_neighbours[a] = count
+    if phys.use_shifting:
+        for k in range(x.shape[1]):
+            rates.shift[a, k] = -phys.shift_coefficient * gradient[k]
+    if phys.summation:
+        rates.rho_new[a] = rho_sum
+    else:
+        rates.drho[a] = rate
+
+
+@njit(cache=True)
+def wall_density_rate(a, state, table, phys, scratch):
+    """The continuity rate of dynamic boundary particle a (Crespo et al. 2007):
+    drho_a/dt = sum over fluid b of m_b v_ab . grad_a W_ab. A wall's density rises as fluid
+    presses towards it, and its Tait pressure pushes the fluid back."""
+    x, v, m, kind = state.x, state.v, state.m, state.kind
+    grid = table.grid
+    rab = scratch.rab
+    support2 = phys.support * phys.support
+    rate = 0.0
+    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    for c in range(n_near):
+        b = table.head[scratch.cells[c]]
+        while b >= 0:
+            if kind[b] == FLUID:
+                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                if r2 < support2:
+                    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
+                                        phys.grad_norm)
+                    rate = continuity(rate, difference_dot(v, a, b, rab), f, m[b])
+            b = table.next_in_cell[b]
     return rate
 
 
 @njit(cache=True)
-def tait_pressures(rho, kind, cell_of, phys, p):
-    """p = tait_pressure(rho) of every fluid particle in the table, and with phys.dbc of
-    every wall particle (the one-pass integrator's first step of compute_rates). prange:
-    serial as compiled here, on every core in reference/parallel.py."""
-    for a in prange(rho.shape[0]):
-        if (kind[a] == FLUID or (phys.dbc and kind[a] == WALL)) and cell_of[a] >= 0:
-            p[a] = tait_pressure(rho[a], phys)
-
-
-@pair_loop
-def density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho, rho_new,
-                  n_fluid_neighbours, shift, first, last, cells, rab, gradient_c):
-    """The sums over neighbours of fluid particles first..last-1: the continuity rate into
-    drho or the summation into rho_new, the fluid neighbour counts, the shift. Each writes
-    only its own entries of the outputs. Scratch: cells (MAX_NEIGHBOUR_CELLS,) int64, rab and
-    gradient_c (d,)."""
-    dim = x.shape[1]
-    support2 = phys.support * phys.support
-    periodic = grid.periodic
-    box_length = grid.box_length
-    for a in range(first, last):
-        if kind[a] != FLUID or cell_of[a] < 0:
-            continue
-        # Summation: rho_a = sum_b m_b W_ab, self included (Monaghan 1992).
-        rho_sum = m[a] * kernel_w(phys.kernel_id, 0.0, phys.alpha_d)
-        rate = 0.0
-        count = 0
-        for k in range(dim):
-            gradient_c[k] = 0.0
-        n_near = neighbour_cells(cell_of[a], grid, cells)
-        for c in range(n_near):
-            b = head[cells[c]]
-            while b >= 0:
-                if b != a and kind[b] == FLUID:
-                    r2 = pair_vector(x, a, b, periodic, box_length, rab)
-                    if r2 < support2:
-                        r = np.sqrt(r2)
-                        q = r / phys.h
-                        count += 1
-                        if phys.use_shifting:
-                            # sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4
-                            ratio = kernel_w(phys.kernel_id, q, phys.alpha_d) / phys.w_dx
-                            weight = (m[b] / rho[b]) * (1.0 + 0.2 * ratio**4) * (
-                                gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
-                            )
-                            for k in range(dim):
-                                gradient_c[k] += weight * rab[k]
-                        if phys.summation:
-                            rho_sum += m[b] * kernel_w(phys.kernel_id, q, phys.alpha_d)
-                        else:
-                            # grad_a W_ab = f r_ab
-                            f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
-                            vdotr = difference_dot(v, a, b, rab)
-                            rate = add_continuity_pair(rate, vdotr, f, m[b], m[b] / rho[b],
-                                                       rho[a], rho[b], rab, phys)
-                elif b != a and kind[b] == WALL and phys.dbc:
-                    # a dynamic boundary particle: in the continuity sum as a particle at
-                    # rest (no diffusion with it, not a fluid neighbour)
-                    rate += wall_continuity_term(x, v, m, a, b, periodic, box_length, rab,
-                                                 support2, phys)
-                b = next_in_cell[b]
-        n_fluid_neighbours[a] = count
-        if phys.use_shifting:
-            for k in range(dim):
-                shift[a, k] = -phys.shift_coefficient * gradient_c[k]
-        if phys.summation:
-            rho_new[a] = rho_sum
-        else:
-            drho[a] = rate
-
-
-@pair_loop
-def wall_continuity_term(x, v, m, a, b, periodic, box_length, rab, support2, phys):
-    """m_b v_ab . grad_a W_ab of a pair with one dynamic boundary particle (0 beyond the
-    support): the continuity equation's term alone, as DualSPHysics sums it for DBC."""
-    r2 = pair_vector(x, a, b, periodic, box_length, rab)
-    if r2 >= support2:
-        return 0.0
-    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h, phys.grad_norm)
-    return m[b] * difference_dot(v, a, b, rab) * f
-
-
-@pair_loop
-def wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho, first,
-                       last, cells, rab):
-    """The continuity rate of the dynamic boundary particles among first..last-1 (Crespo et
-    al. 2007): drho_a/dt = sum over fluid b of m_b v_ab . grad_a W_ab. A wall's density
-    rises as fluid presses towards it, and its Tait pressure pushes the fluid back. Scratch:
-    cells (MAX_NEIGHBOUR_CELLS,) int64, rab (d,)."""
-    support2 = phys.support * phys.support
-    for a in range(first, last):
-        if kind[a] != WALL or cell_of[a] < 0:
-            continue
-        rate = 0.0
-        n_near = neighbour_cells(cell_of[a], grid, cells)
-        for c in range(n_near):
-            b = head[cells[c]]
-            while b >= 0:
-                if kind[b] == FLUID:
-                    rate += wall_continuity_term(x, v, m, a, b, grid.periodic,
-                                                 grid.box_length, rab, support2, phys)
-                b = next_in_cell[b]
-        drho[a] = rate
+def density_of(a, state, table, phys, rates, scratch):
+    """Particle a's sums (`density_sums` for a fluid particle, `wall_density_rate` for a
+    dynamic boundary particle; nothing for the others)."""
+    if table.cell_of[a] < 0:
+        return
+    if state.kind[a] == FLUID:
+        density_sums(a, state, table, phys, rates, scratch)
+    elif state.kind[a] == WALL and phys.dbc:
+        rates.drho[a] = wall_density_rate(a, state, table, phys, scratch)
 
 
 @njit(cache=True)
-def compute_density_pressure(
-    x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, density_step, drho, p,
-    n_fluid_neighbours, shift, blocks,
-):
+def update_density_pressure(a, state, table, phys, density_step, rates):
+    """Particle a's density from its sums (the summed density, or rho += density_step drho
+    for the continuity rate) and its Tait pressure; a dynamic boundary particle's density is
+    kept at rho0 or above (a wall that pulled on the fluid would suck it in; DualSPHysics
+    bounds its boundary densities the same way)."""
+    rho, kind = state.rho, state.kind
+    if table.cell_of[a] < 0:
+        return
+    if kind[a] == WALL and phys.dbc:
+        if density_step != 0.0:
+            rho[a] = max(rho[a] + density_step * rates.drho[a], phys.rho0)
+        state.p[a] = tait_pressure(rho[a], phys)
+    elif kind[a] == FLUID:
+        if phys.summation:
+            rho[a] = rates.rho_new[a]
+        elif density_step != 0.0:
+            rho[a] += density_step * rates.drho[a]
+        state.p[a] = tait_pressure(rho[a], phys)
+
+
+@njit(cache=True)
+def tait_pressure_of(a, state, table, phys):
+    """p = tait_pressure(rho) of particle a if it is a fluid particle in the table, or with
+    phys.dbc a wall particle (the one-pass integrator's first step of compute_rates)."""
+    kind = state.kind
+    if (kind[a] == FLUID or (phys.dbc and kind[a] == WALL)) and table.cell_of[a] >= 0:
+        state.p[a] = tait_pressure(state.rho[a], phys)
+
+
+# ------------------------------------------------------------------ the stages
+
+
+@njit(cache=True)
+def compute_density_pressure(state: PairState, table: Table, phys, density_step,
+                             rates: DensityRates):
     """Density and pressure of every fluid particle (and, with phys.dbc, of every dynamic
-    boundary particle: its continuity rate from the fluid around it, its density, kept at
-    rho0 or above, and its Tait pressure).
+    boundary particle).
 
-    Inputs: x, v (N, d); rho, m (N,); kind (N,); the table (grid, head, next_in_cell,
-    cell_of); phys; density_step [s], the part of the step the new continuity rate still
-    has to carry the density (dt/2 after velocity Verlet's drift, 0 otherwise), applied
-    before the pressure so that the force sees p(rho) at the positions' time level;
-    blocks (B + 1,), the particle loop cut into B blocks of indices blocks[j]..blocks[j+1]
-    ([0, N] here: one block).
-    Outputs: drho (N,) the continuity rate [kg/m^3/s] (continuity), or rho overwritten by
-    the summation (summation); p (N,) [Pa]; n_fluid_neighbours (N,) fluid neighbours inside
-    the support, self excluded; shift (N, d) the particle shift of Sun et al. (2017) [m]
-    (only with phys.use_shifting).
-
-    Compiled as here, prange is range and the stage is serial. Each particle's sums touch
-    only its own outputs, so reference/parallel.py compiles this same function with
-    parallel=True, where prange hands the blocks (and the particles of the pressure loop)
-    to threads, with the same result to the bit.
+    state, table: reference/arrays.py; phys: reference/physics.py; density_step [s], the
+    part of the step the new continuity rate still has to carry the density (dt/2 after
+    velocity Verlet's drift, 0 otherwise), applied before the pressure so that the force
+    sees p(rho) at the positions' time level. Writes `rates` (drho [kg/m^3/s] or rho_new,
+    n_fluid_neighbours, shift [m]), then rho and p [Pa] of `state`. Two loops: every sum
+    reads the neighbours' densities as they were before any is updated.
     """
-    n, dim = x.shape
-    rho_new = np.empty(n) if phys.summation else rho
-    for block in prange(blocks.shape[0] - 1):
-        cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)  # each block's own scratch
-        rab = np.empty(dim)
-        gradient_c = np.empty(dim)
-        density_rates(x, v, rho, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
-                      rho_new, n_fluid_neighbours, shift, blocks[block], blocks[block + 1],
-                      cells, rab, gradient_c)
-        if phys.dbc:
-            wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
-                               blocks[block], blocks[block + 1], cells, rab)
-    for a in prange(n):
-        if phys.dbc and kind[a] == WALL and cell_of[a] >= 0:
-            # no lower than rho0: a wall that pulled on the fluid would suck it in
-            # (DualSPHysics bounds its boundary densities the same way)
-            if density_step != 0.0:
-                rho[a] = max(rho[a] + density_step * drho[a], phys.rho0)
-            p[a] = tait_pressure(rho[a], phys)
-        if kind[a] == FLUID and cell_of[a] >= 0:
-            if phys.summation:
-                rho[a] = rho_new[a]
-            elif density_step != 0.0:
-                rho[a] += density_step * drho[a]
-            p[a] = tait_pressure(rho[a], phys)
+    scratch = new_scratch(state.x.shape[1])
+    for a in range(state.x.shape[0]):
+        density_of(a, state, table, phys, rates, scratch)
+    for a in range(state.x.shape[0]):
+        update_density_pressure(a, state, table, phys, density_step, rates)
+
+
+@njit(cache=True)
+def tait_pressures(state: PairState, table: Table, phys):
+    """`tait_pressure_of` every particle."""
+    for a in range(state.x.shape[0]):
+        tait_pressure_of(a, state, table, phys)

@@ -1,184 +1,230 @@
 """compute_force: the acceleration of every fluid particle and the reactions on body particles.
 
-Fluid particle a, over fluid neighbours b (Monaghan 1992; FORMULAS.md 4 and 11):
-    dv_a/dt = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab
-              + sum_b m_b 4 nu (r_ab . grad_a W_ab) / ((rho_a + rho_b)(r_ab^2 + eta^2)) v_ab
-              + sum_k m_k/(m_a + m_k) Gamma chi n_k   (walls and bodies, Monaghan 2005)
-              + g
-    Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2) if v_ab . r_ab < 0
-Body particle k, the reaction (m_k f_k = - m_a f_a, the poster's Newton's-law line) in `acc`
-and the contact with walls and other bodies through the same law in `contact_acc`.
+Fluid particle a, over its neighbours b, the sum of the pair terms below, each its own
+function, in this order (docs/theory.md sections 4, 6 and 11):
+    viscous_speed          mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2), its largest |mu_ab|
+                           kept for the time step
+    artificial_viscosity   Pi_ab = -alpha c0 mu_ab / rho_ab where v_ab . r_ab < 0
+                           (Monaghan 1992)
+    momentum               - m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab
+                           (Monaghan 1992)
+    laminar_viscosity      m_b 4 nu (r_ab . grad_a W_ab) / ((rho_a + rho_b)(r_ab^2 + eta^2))
+                           v_ab (Morris et al. 1997, Lo & Shao 2002)
+    boundary_repulsion     m_k/(m_a + m_k) Gamma(y) chi(x) n_k from a wall or body particle
+                           k (Monaghan 2005, reference/boundary.py)
+and gravity. b runs over the fluid neighbours and, with boundary 'dbc', the wall particles,
+pressure neighbours at rest with their own density and pressure (Crespo et al. 2007). With
+the one-pass integrator ('verlet-dualsphysics') the same walk also sums the density rate's
+terms (reference/density.py `continuity` and `density_diffusion`).
+
+Body particle k, over its neighbours:
+    body_reaction          minus the repulsion k exerts on fluid particle b, m_b/m_k of it
+                           (Newton's third law, the poster's line), into acc
+    body_contact           the same law between k and a wall or another body's particle,
+                           both ways, into contact_acc
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..particles import BODY, FLUID, WALL
+from .arrays import ForceRates, PairState, SurfaceFrames, Table
 from .boundary import boundary_strength
-from .density import add_continuity_pair, wall_density_rates
+from .density import continuity, density_diffusion, wall_density_rate
 from .kernels import gradient_factor
-from .pair_loop import pair_loop
 from .periodic import pair_vector
-from .table import MAX_NEIGHBOUR_CELLS, neighbour_cells
+from .table import neighbour_cells, new_scratch
 from .vectors import add_scaled, difference_dot
 
+# ------------------------------------------------------------------ the pair terms
 
-@pair_loop
-def force_sums(
-    x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-    grid, head, next_in_cell, cell_of, phys, pressure_term, volume, acc, contact_acc,
-    visc_max, drho, n_fluid_neighbours, rho_previous, first, last, cells, rab, rba,
-):
-    """The sums over neighbours of particles first..last-1 (see `compute_force`); each
-    writes only its own entries of the outputs. pressure_term and volume hold p_b/rho_b^2
-    and m_b/rho_b of every pressure neighbour (filled by `compute_force`). Scratch: cells
-    (MAX_NEIGHBOUR_CELLS,) int64, rab and rba (d,)."""
-    dim = x.shape[1]
-    support2 = phys.support * phys.support
-    diffused = rho_previous if phys.delta_lagged else rho  # the densities delta-SPH diffuses
-    periodic = grid.periodic
-    box_length = grid.box_length
-    h = phys.h
-    for a in range(first, last):
-        for k in range(dim):
-            acc[a, k] = 0.0
-            contact_acc[a, k] = 0.0
-        visc_max[a] = 0.0
-        if cell_of[a] < 0 or kind[a] == WALL:
-            continue
-        is_fluid = kind[a] == FLUID
-        if not is_fluid and not phys.use_bodies:
-            continue
-        pa_rho2 = pressure_term[a]  # read for fluid particles only
-        rate = 0.0  # phys.one_pass: the continuity rate, summed in the same walk
-        count = 0
-        n_near = neighbour_cells(cell_of[a], grid, cells)
-        for c in range(n_near):
-            b = head[cells[c]]
-            while b >= 0:
-                if b == a:
-                    b = next_in_cell[b]
-                    continue
-                r2 = pair_vector(x, a, b, periodic, box_length, rab)
-                if r2 >= support2:
-                    b = next_in_cell[b]
-                    continue
-                kb = kind[b]
-                # with phys.dbc a wall particle is a pressure neighbour like a fluid one,
-                # at rest, with its own density and pressure (Crespo et al. 2007)
-                if is_fluid and (kb == FLUID or (kb == WALL and phys.dbc)):
-                    r = np.sqrt(r2)
-                    f = gradient_factor(phys.kernel_id, r, phys.inv_h, phys.grad_norm)
-                    vdotr = difference_dot(v, a, b, rab)
-                    if phys.one_pass and kb == FLUID:
-                        count += 1
-                        rate = add_continuity_pair(rate, vdotr, f, m[b], volume[b],
-                                                   diffused[a], diffused[b], rab, phys)
-                    elif phys.one_pass:
-                        # a dynamic boundary particle: the continuity term alone, as in
-                        # density_rates (reference/density.py wall_continuity_term)
-                        rate += m[b] * vdotr * f
-                    mu = h * vdotr / (r2 + phys.eta2)
-                    if abs(mu) > visc_max[a]:
-                        visc_max[a] = abs(mu)
-                    # pressure, with artificial viscosity on approach (Monaghan 1992)
-                    coeff = pa_rho2 + pressure_term[b]
-                    if phys.use_artificial_viscosity and vdotr < 0.0:
-                        coeff += -phys.alpha * phys.c0 * mu / (0.5 * (rho[a] + rho[b]))
-                    add_scaled(acc, a, -m[b] * coeff * f, rab)
-                    if phys.use_laminar_viscosity:
-                        # Morris et al. (1997), Lo & Shao (2002): r_ab . grad W = f r^2
-                        lam = m[b] * 4.0 * phys.nu * f * r2 / (
-                            (rho[a] + rho[b]) * (r2 + phys.eta2)
-                        )
-                        for k in range(dim):
-                            acc[a, k] += lam * (v[a, k] - v[b, k])
-                elif is_fluid:
-                    if (kb == WALL and phys.use_walls) or (kb == BODY and phys.use_bodies):
-                        strength = boundary_strength(
-                            rab, b, normal, tangent1, tangent2, spacing, curved, h,
-                            phys.beta_wall,
-                        )
-                        if strength != 0.0:
-                            scale = m[b] / (m[a] + m[b]) * strength
-                            for k in range(dim):
-                                acc[a, k] += scale * normal[b, k]
-                elif kb == FLUID:
-                    # body particle a: minus the force its surface exerts on fluid particle b
-                    pair_vector(x, b, a, periodic, box_length, rba)
-                    strength = boundary_strength(
-                        rba, a, normal, tangent1, tangent2, spacing, curved, h, phys.beta_wall
-                    )
-                    if strength != 0.0:
-                        scale = m[b] / (m[b] + m[a]) * strength
-                        for k in range(dim):
-                            acc[a, k] -= scale * normal[a, k]
-                elif (kb == WALL and phys.use_walls) or (kb == BODY and body_id[b] != body_id[a]):
-                    # body-wall and body-body contact, the same law both ways
-                    push = boundary_strength(
-                        rab, b, normal, tangent1, tangent2, spacing, curved, h, phys.beta_wall
-                    )
-                    scale = m[b] / (m[a] + m[b])
-                    for k in range(dim):
-                        contact_acc[a, k] += scale * push * normal[b, k]
-                    if kb == BODY:
-                        pair_vector(x, b, a, periodic, box_length, rba)
-                        back = boundary_strength(
-                            rba, a, normal, tangent1, tangent2, spacing, curved, h,
-                            phys.beta_wall,
-                        )
-                        for k in range(dim):
-                            contact_acc[a, k] -= scale * back * normal[a, k]
-                b = next_in_cell[b]
-        if is_fluid and phys.use_gravity:
-            for k in range(dim):
-                acc[a, k] += phys.gravity[k]
-        if is_fluid and phys.one_pass:
-            drho[a] = rate
-            n_fluid_neighbours[a] = count
+
+@njit(cache=True, inline="always")
+def viscous_speed(vdotr, r2, phys):
+    """mu_ab = h v_ab . r_ab / (r_ab^2 + eta^2) [m/s], eta^2 = 0.01 h^2 (Monaghan 1992)."""
+    return phys.h * vdotr / (r2 + phys.eta2)
+
+
+@njit(cache=True, inline="always")
+def artificial_viscosity(vdotr, mu, rho_a, rho_b, phys):
+    """Pi_ab = -alpha c0 mu_ab / rho_ab, rho_ab = (rho_a + rho_b)/2, where the pair
+    approaches (v_ab . r_ab < 0), else 0 (Monaghan 1992)."""
+    if vdotr < 0.0:
+        return -phys.alpha * phys.c0 * mu / (0.5 * (rho_a + rho_b))
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def momentum(acc, a, m_b, pa_rho2, pb_rho2, pi_ab, f, rab):
+    """acc_a += - m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab, grad_a W_ab = f r_ab:
+    the symmetric pressure gradient, which conserves momentum pair by pair (Monaghan 1992)."""
+    add_scaled(acc, a, -m_b * (pa_rho2 + pb_rho2 + pi_ab) * f, rab)
+
+
+@njit(cache=True, inline="always")
+def laminar_viscosity(acc, v, a, b, m_b, rho_a, rho_b, f, r2, phys):
+    """acc_a += m_b 4 nu (r_ab . grad_a W_ab) / ((rho_a + rho_b)(r_ab^2 + eta^2)) v_ab
+    (Morris et al. 1997, Lo & Shao 2002), with r_ab . grad_a W_ab = f r_ab^2."""
+    lam = m_b * 4.0 * phys.nu * f * r2 / ((rho_a + rho_b) * (r2 + phys.eta2))
+    for k in range(v.shape[1]):
+        acc[a, k] += lam * (v[a, k] - v[b, k])
+
+
+@njit(cache=True, inline="always")
+def boundary_repulsion(acc, a, b, m, rab, frames, phys):
+    """acc_a += m_b/(m_a + m_b) Gamma(y) chi(x) n_b, the Monaghan (2005) force of wall or
+    body particle b on particle a at r_ab from it (reference/boundary.py)."""
+    strength = boundary_strength(rab, b, frames, phys.h, phys.beta_wall)
+    if strength != 0.0:
+        scale = m[b] / (m[a] + m[b]) * strength
+        for k in range(rab.shape[0]):
+            acc[a, k] += scale * frames.normal[b, k]
+
+
+@njit(cache=True, inline="always")
+def body_reaction(acc, a, b, m, rba, frames, phys):
+    """acc_a -= m_b/(m_b + m_a) Gamma chi n_a: body particle a takes minus the force its
+    surface exerts on fluid particle b at r_ba from it, per unit of its own mass (Newton's
+    third law: m_a acc_a = - m_b f_b)."""
+    strength = boundary_strength(rba, a, frames, phys.h, phys.beta_wall)
+    if strength != 0.0:
+        scale = m[b] / (m[b] + m[a]) * strength
+        for k in range(rba.shape[0]):
+            acc[a, k] -= scale * frames.normal[a, k]
+
+
+@njit(cache=True, inline="always")
+def body_contact(contact_acc, a, b, m, rab, rba, other_body, frames, phys):
+    """contact_acc_a += m_b/(m_a + m_b) [Gamma chi(r_ab) n_b - Gamma chi(r_ba) n_a]: the
+    Monaghan (2005) law between body particle a and a wall particle b (the first term) or
+    another body's particle b (both terms, each surface pushing the other)."""
+    push = boundary_strength(rab, b, frames, phys.h, phys.beta_wall)
+    scale = m[b] / (m[a] + m[b])
+    for k in range(rab.shape[0]):
+        contact_acc[a, k] += scale * push * frames.normal[b, k]
+    if other_body:
+        back = boundary_strength(rba, a, frames, phys.h, phys.beta_wall)
+        for k in range(rab.shape[0]):
+            contact_acc[a, k] -= scale * back * frames.normal[a, k]
+
+
+# ------------------------------------------------------------------ the walks
 
 
 @njit(cache=True)
-def compute_force(
-    x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-    grid, head, next_in_cell, cell_of, phys, pressure_term, volume, acc, contact_acc,
-    visc_max, drho, n_fluid_neighbours, rho_previous, blocks,
-):
-    """Accelerations from the state.
+def fluid_force_sums(a, state, frames, table, phys, rates, scratch):
+    """The sums over the neighbours of fluid particle a into its rows of `rates` (cleared
+    by the caller): acceleration, largest |mu_ab|, and with phys.one_pass the continuity
+    rate and the fluid neighbour count; then gravity."""
+    x, v, rho, p, m, kind = state.x, state.v, state.rho, state.p, state.m, state.kind
+    diffused = state.rho_previous if phys.delta_lagged else rho  # what delta-SPH diffuses
+    grid = table.grid
+    rab = scratch.rab
+    acc = rates.acc
+    support2 = phys.support * phys.support
+    pa_rho2 = p[a] / (rho[a] * rho[a])
+    rate = 0.0
+    count = 0
+    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    for c in range(n_near):
+        b = table.head[scratch.cells[c]]
+        while b >= 0:
+            if b != a:
+                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                kb = kind[b]
+                if r2 >= support2:
+                    pass
+                elif kb == FLUID or (kb == WALL and phys.dbc):
+                    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
+                                        phys.grad_norm)
+                    vdotr = difference_dot(v, a, b, rab)
+                    if phys.one_pass:
+                        rate = continuity(rate, vdotr, f, m[b])
+                        if kb == FLUID:
+                            count += 1
+                            if phys.use_delta:
+                                rate = density_diffusion(rate, f, m[b] / rho[b], diffused[a],
+                                                         diffused[b], rab, phys)
+                    mu = viscous_speed(vdotr, r2, phys)
+                    if abs(mu) > rates.visc_max[a]:
+                        rates.visc_max[a] = abs(mu)
+                    pi_ab = 0.0
+                    if phys.use_artificial_viscosity:
+                        pi_ab = artificial_viscosity(vdotr, mu, rho[a], rho[b], phys)
+                    momentum(acc, a, m[b], pa_rho2, p[b] / (rho[b] * rho[b]), pi_ab, f, rab)
+                    if phys.use_laminar_viscosity:
+                        laminar_viscosity(acc, v, a, b, m[b], rho[a], rho[b], f, r2, phys)
+                elif (kb == WALL and phys.use_walls) or (kb == BODY and phys.use_bodies):
+                    boundary_repulsion(acc, a, b, m, rab, frames, phys)
+            b = table.next_in_cell[b]
+    if phys.use_gravity:
+        for k in range(x.shape[1]):
+            acc[a, k] += phys.gravity[k]
+    if phys.one_pass:
+        rates.drho[a] = rate
+        rates.n_fluid_neighbours[a] = count
 
-    Inputs: x, v (N, d); rho, p, m (N,); kind, body_id (N,); the surface frame normal,
-    tangent1, tangent2 (N, d), spacing (N, 2), curved (N,); the table; phys; blocks
-    (B + 1,), the particle loop cut into B blocks of indices blocks[j]..blocks[j+1] ([0, N]
-    here: one block).
-    Scratch: pressure_term, volume (N,), p/rho^2 and m/rho of every pressure neighbour.
-    Outputs: acc (N, d) [m/s^2] (fluid: total; body: reaction of the fluid); contact_acc
-    (N, d) (body: walls and other bodies); visc_max (N,) max_b |h v_ab.r_ab/(r^2+eta^2)|
-    [m/s] for the time step; with phys.one_pass (integrator 'verlet-dualsphysics') also
-    drho (N,), the continuity rate of every fluid particle (and with phys.dbc of every wall
-    particle), and n_fluid_neighbours (N,),
-    summed in the same walk over the neighbours (as the GPU's force kernel with ONE_PASS),
-    which compute_density_pressure does otherwise; rho_previous (N,) holds rho^{n-1}, which
-    the diffusion term reads with phys.delta_lagged.
 
-    Compiled as here, prange is range and the stage is serial; reference/parallel.py
-    compiles this same function with parallel=True (see `compute_density_pressure`).
+@njit(cache=True)
+def body_force_sums(a, state, frames, table, phys, rates, scratch):
+    """The sums over the neighbours of body particle a into its rows of `rates` (cleared
+    by the caller): the fluid's reaction into acc, the contact with walls and other bodies
+    into contact_acc."""
+    x, m, kind, body_id = state.x, state.m, state.kind, state.body_id
+    grid = table.grid
+    rab, rba = scratch.rab, scratch.rba
+    support2 = phys.support * phys.support
+    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    for c in range(n_near):
+        b = table.head[scratch.cells[c]]
+        while b >= 0:
+            if b != a and pair_vector(x, a, b, grid.periodic, grid.box_length, rab) < support2:
+                kb = kind[b]
+                if kb == FLUID:
+                    pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                    body_reaction(rates.acc, a, b, m, rba, frames, phys)
+                elif (kb == WALL and phys.use_walls) or (kb == BODY and body_id[b] != body_id[a]):
+                    if kb == BODY:
+                        pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                    body_contact(rates.contact_acc, a, b, m, rab, rba, kb == BODY, frames,
+                                 phys)
+            b = table.next_in_cell[b]
+
+
+@njit(cache=True)
+def force_of(a, state, frames, table, phys, rates, scratch):
+    """Particle a's rows of `rates`: cleared, then its sums (`fluid_force_sums`,
+    `body_force_sums`); with phys.one_pass and phys.dbc a wall particle's continuity rate
+    (reference/density.py `wall_density_rate`), which the density stage sums otherwise."""
+    kind = state.kind
+    for k in range(state.x.shape[1]):
+        rates.acc[a, k] = 0.0
+        rates.contact_acc[a, k] = 0.0
+    rates.visc_max[a] = 0.0
+    if table.cell_of[a] < 0:
+        return
+    if kind[a] == FLUID:
+        fluid_force_sums(a, state, frames, table, phys, rates, scratch)
+    elif kind[a] == BODY and phys.use_bodies:
+        body_force_sums(a, state, frames, table, phys, rates, scratch)
+    elif kind[a] == WALL and phys.one_pass and phys.dbc:
+        rates.drho[a] = wall_density_rate(a, state, table, phys, scratch)
+
+
+# ------------------------------------------------------------------ the stage
+
+
+@njit(cache=True)
+def compute_force(state: PairState, frames: SurfaceFrames, table: Table, phys,
+                  rates: ForceRates):
+    """Accelerations from the state, one particle after another (`force_of`).
+
+    state, frames, table, rates: reference/arrays.py; phys: reference/physics.py. Writes
+    every row of rates.acc [m/s^2] (fluid: total; body: the fluid's reaction),
+    rates.contact_acc (bodies: walls and other bodies), rates.visc_max [m/s] for the time
+    step; with phys.one_pass also rates.drho, the continuity rate of every fluid particle
+    (and with phys.dbc of every wall particle), and rates.n_fluid_neighbours.
     """
-    dim = x.shape[1]
-    # p_b/rho_b^2 and V_b = m_b/rho_b of every particle that can be a pressure neighbour,
-    # once a particle instead of once a pair: two divisions off every neighbour, 8% of the
-    # 2D walk (benchmarks/NOTES.md, session 11); the same operations, so the same bits
-    for b in prange(x.shape[0]):
-        if kind[b] == FLUID or (phys.dbc and kind[b] == WALL):
-            pressure_term[b] = p[b] / (rho[b] * rho[b])
-            volume[b] = m[b] / rho[b]
-    for block in prange(blocks.shape[0] - 1):
-        rab = np.empty(dim)  # each block's own scratch
-        rba = np.empty(dim)
-        cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
-        force_sums(x, v, rho, p, m, kind, body_id, normal, tangent1, tangent2, spacing, curved,
-                   grid, head, next_in_cell, cell_of, phys, pressure_term, volume, acc,
-                   contact_acc, visc_max, drho, n_fluid_neighbours, rho_previous,
-                   blocks[block], blocks[block + 1], cells, rab, rba)
-        if phys.one_pass and phys.dbc:
-            wall_density_rates(x, v, m, kind, grid, head, next_in_cell, cell_of, phys, drho,
-                               blocks[block], blocks[block + 1], cells, rab)
+    scratch = new_scratch(state.x.shape[1])
+    for a in range(state.x.shape[0]):
+        force_of(a, state, frames, table, phys, rates, scratch)

@@ -14,17 +14,15 @@ has moved more than half the skin since they were built (`largest_displacement`)
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from .. import grid as _grid
 from ..grid import MAX_CELLS_PER_SUPPORT, Grid, make_grid, n_cells  # noqa: F401  (re-exported)
 from ..particles import LOST
+from .arrays import Scratch
 from .periodic import pair_vector
 
 #: The most cells a stencil holds: (2n + 1)^3 at the largest cells_per_support n.
 MAX_NEIGHBOUR_CELLS = (2 * MAX_CELLS_PER_SUPPORT + 1) ** 3
-#: twinsph/grid.py's stencil_reach, compiled for the loops here
-stencil_reach = njit(cache=True, inline="always")(_grid.stencil_reach)
 
 
 @njit(cache=True)
@@ -84,54 +82,12 @@ def largest_displacement(x, x_built, kind, grid):
     return np.sqrt(largest2)
 
 
-@njit(cache=True)
-def build_table_in_rank_order(x, kind, grid, head, next_in_cell, cell_of, slot_of):
-    """`build_table` for particles stored out of their original order (reference/parallel.py
-    reorders them by cell): slot_of[r] is the storage slot of the particle of original index
-    r, and each list runs in ascending original index, as `build_table`'s lists do for
-    particles in their original order. So every sum over a cell's list keeps its order,
-    whatever the storage order.
-
-    Two loops: the hashes in storage order (prange: serial as compiled here, on every core
-    in reference/parallel.py), then the links in original order, which reads only cell_of
-    out of storage order. One loop that hashed in original order too, jumping about x,
-    took twice as long on 2 threads (benchmarks/NOTES.md, session 11)."""
-    for i in prange(x.shape[0]):
-        cell_of[i] = -1 if kind[i] == LOST else cell_hash_of(x, i, grid)
-    head[:] = -1
-    outside = 0
-    for r in range(x.shape[0] - 1, -1, -1):
-        i = slot_of[r]
-        h = cell_of[i]
-        next_in_cell[i] = -1
-        if h < 0:
-            if kind[i] != LOST:
-                outside += 1
-            continue
-        next_in_cell[i] = head[h]
-        head[h] = i
-    return outside
-
-
 @njit(cache=True, inline="always")
 def neighbour_cells(hash_, grid, out):
-    """The hashes of the (2n + 1)^d cells around cell `hash_` (n = 1 on a grid of cells of
-    the support, twinsph/grid.py stencil_reach; wrapped on periodic axes) into `out`; returns
-    how many there are. Order: offsets -n..n per axis, first axis slowest.
-
-    Reach 1 (the default) is inlined into each walk with its reach a constant, which the
-    compiler unrolls: with the reach read at run time the 2D one-pass force walk took 15-18%
-    longer, and with a second inlined copy for reach 2 still 10% (benchmarks/NOTES.md,
-    session 12). Other reaches go through a called twin of the same loops."""
-    reach = stencil_reach(grid.support, grid.cell_size[0])
-    if reach == 1:
-        return cells_around(hash_, grid, out, 1)
-    return cells_around_called(hash_, grid, out, reach)
-
-
-@njit(cache=True, inline="always")
-def cells_around(hash_, grid, out, reach):
-    """`neighbour_cells` for a given reach."""
+    """The hashes of the (2n + 1)^d cells around cell `hash_` (n = grid.reach, the
+    cells_per_support of twinsph/grid.py; wrapped on periodic axes) into `out`; returns how
+    many there are. Order: offsets -n..n per axis, first axis slowest."""
+    reach = grid.reach
     shape = grid.shape
     periodic = grid.periodic
     dim = shape.shape[0]
@@ -168,8 +124,11 @@ def cells_around(hash_, grid, out, reach):
     return count
 
 
-#: the same, called rather than inlined (smaller cells): one copy of the loops in each walk
-cells_around_called = njit(cache=True)(cells_around.py_func)
+@njit(cache=True)
+def new_scratch(dim):
+    """A walk's working arrays (reference/arrays.py Scratch) for dimension `dim`."""
+    return Scratch(np.empty(MAX_NEIGHBOUR_CELLS, np.int64), np.empty(dim), np.empty(dim),
+                   np.empty(dim))
 
 
 @njit(cache=True)

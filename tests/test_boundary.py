@@ -7,6 +7,7 @@ import pytest
 
 from twinsph.geometry import box_faces, build_particles
 from twinsph.particles import WALL
+from twinsph.reference.arrays import SurfaceFrames
 from twinsph.reference.boundary import boundary_strength, monaghan_phi
 from twinsph.scene import Scene
 
@@ -65,11 +66,11 @@ def test_boundary_strength_is_zero_on_the_far_side_and_beyond_2h(dim):
     for y in (-0.5 * h, -1e-12, 0.0, 2.0 * h, 2.0 * h + 1e-12, 3.0 * h):
         rak = np.zeros(dim)
         rak[1] = y
-        assert boundary_strength(rak, 0, *frame, h, BETA) == 0.0
+        assert boundary_strength(rak, 0, SurfaceFrames(*frame), h, BETA) == 0.0
     for y in (1e-6 * h, 0.3 * h, h, 1.9 * h, 2.0 * h - 1e-9):
         rak = np.zeros(dim)
         rak[1] = y
-        assert boundary_strength(rak, 0, *frame, h, BETA) > 0.0
+        assert boundary_strength(rak, 0, SurfaceFrames(*frame), h, BETA) > 0.0
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -87,7 +88,7 @@ def test_boundary_strength_is_gamma_times_the_hat_weight(dim):
         if dim == 3:
             chi *= max(0.0, 1.0 - abs(x2) / dp2)
         expected = BETA / y * phi_formula(y / h) * chi
-        got = boundary_strength(rak, 0, *frame, h, BETA)
+        got = boundary_strength(rak, 0, SurfaceFrames(*frame), h, BETA)
         assert got == pytest.approx(expected, rel=1e-12, abs=1e-12 * BETA / h)
 
 
@@ -117,11 +118,12 @@ def _walls_from_scene(lo, hi, dx):
 def _wall_force(probe, m_a, walls, h):
     """f_a = sum_k m_k/(m_a + m_k) Gamma chi n_k over wall particles within 2h."""
     x, normal, tangent1, tangent2, spacing, curved, m = walls
+    frames = SurfaceFrames(normal, tangent1, tangent2, spacing, curved)
     force = np.zeros(len(probe))
     near = np.flatnonzero(np.linalg.norm(probe - x, axis=1) < 2.0 * h)
     for k in near:
         rak = probe - x[k]
-        strength = boundary_strength(rak, k, normal, tangent1, tangent2, spacing, curved, h, BETA)
+        strength = boundary_strength(rak, k, frames, h, BETA)
         force += m[k] / (m_a + m[k]) * strength * normal[k]
     return force
 
@@ -181,7 +183,8 @@ def test_hat_weights_of_a_flat_face_sum_to_one_2d(length):
     for xt in rng.uniform(2.0 * h, length - 2.0 * h, 200):
         probe = np.array([xt, y])
         weights = [
-            boundary_strength(probe - x[k], k, normal, tangent1, tangent2, spacing, curved, h, BETA)
+            boundary_strength(probe - x[k], k,
+                              SurfaceFrames(normal, tangent1, tangent2, spacing, curved), h, BETA)
             / gamma
             for k in floor
         ]
@@ -200,7 +203,8 @@ def test_hat_weights_of_a_flat_face_sum_to_one_3d():
     for xt, zt in rng.uniform(2.0 * h, 0.37 - 2.0 * h, (100, 2)):
         probe = np.array([xt, y, zt])
         total = sum(
-            boundary_strength(probe - x[k], k, normal, tangent1, tangent2, spacing, curved, h, BETA)
+            boundary_strength(probe - x[k], k,
+                              SurfaceFrames(normal, tangent1, tangent2, spacing, curved), h, BETA)
             for k in floor
         )
         assert total / gamma == pytest.approx(1.0, rel=1e-12)

@@ -12,8 +12,8 @@ import pytest
 
 import twinsph
 from twinsph import cases
+from twinsph.cpu.backend import ParallelBackend, balanced_blocks
 from twinsph.particles import BODY, FLUID, WALL
-from twinsph.reference.parallel import ParallelBackend, balanced_blocks
 
 
 def _assert_same_run(ref: twinsph.Simulation, par: twinsph.Simulation) -> None:

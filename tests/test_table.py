@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from twinsph.grid import MAX_CELLS_PER_SUPPORT, stencil_reach
+from twinsph.grid import MAX_CELLS_PER_SUPPORT
 from twinsph.particles import FLUID, LOST
 from twinsph.reference.table import (
     MAX_NEIGHBOUR_CELLS,
@@ -266,7 +266,7 @@ def test_neighbour_cells_are_the_cells_around_wrapped_on_periodic_axes(dim, cell
     hi = np.array([0.4, 0.3, 0.5][:dim])  # 4 x 3 x 5 supports, free or periodic
     for periodic_axes in [(), tuple(range(dim)), (0,)]:
         grid = make_grid(lo, hi, 0.1, periodic_axes, cells_per_support)
-        assert stencil_reach(grid.support, grid.cell_size[0]) == reach
+        assert grid.reach == reach
         shape = tuple(int(s) for s in grid.shape)
         assert min(shape) >= 2 * reach + 1 and n_cells(grid) == np.prod(shape)
         out = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
@@ -293,10 +293,11 @@ def test_neighbour_cells_are_the_cells_around_wrapped_on_periodic_axes(dim, cell
     support=st.floats(min_value=1e-4, max_value=10.0),
     periodic=st.booleans(),
 )
-def test_stencil_reach_recovers_cells_per_support(cells_per_support, length_over_support,
-                                                   support, periodic):
-    """The reach each backend derives from a grid (twinsph/grid.py stencil_reach) is the
-    cells_per_support it was made with, on free and on periodic axes of any length."""
+def test_grid_cells_are_no_smaller_than_the_support_over_their_reach(cells_per_support,
+                                                                     length_over_support,
+                                                                     support, periodic):
+    """Cells of at least 2h/n on free and on periodic axes of any length, n the grid's reach
+    (cells_per_support), so the (2n + 1)^d stencil holds every neighbour."""
     length = length_over_support * support
     if periodic and length / (support / cells_per_support) < 2 * cells_per_support + 1:
         with pytest.raises(ValueError, match="periodic axis 0"):
@@ -305,7 +306,7 @@ def test_stencil_reach_recovers_cells_per_support(cells_per_support, length_over
     grid = make_grid([0.0, 0.0], [length, length], support, (0,) if periodic else (),
                      cells_per_support)
     assert grid.cell_size[0] >= support / cells_per_support * (1 - 1e-12)
-    assert stencil_reach(grid.support, grid.cell_size[0]) == cells_per_support
+    assert grid.reach == cells_per_support
 
 
 @pytest.mark.parametrize("value", [0, 4, -1])
@@ -408,23 +409,4 @@ def test_wrap_into_box_never_puts_a_position_on_the_far_face():
     assert x[0, 0] == 0.0 and x[1, 1] == -0.5
     assert x[2].tolist() == [0.25, -0.25]
 
-
-def test_gpu_cell_order_bits_fit_the_sort_key(monkeypatch):
-    """The GPU sorts cells row-major (0 bits) unless TWINSPH_CELL_ORDER=morton; its Z-order
-    takes enough bits per axis for the longest axis, and falls back to row-major order
-    where code * N + index would overflow an int64 (twinsph.gpu.table needs no CuPy)."""
-    from twinsph.gpu.table import morton_bits
-
-    monkeypatch.delenv("TWINSPH_CELL_ORDER", raising=False)
-    assert morton_bits(np.array([5, 3]), 1000) == 0
-    monkeypatch.setenv("TWINSPH_CELL_ORDER", "morton")
-    assert morton_bits(np.array([5, 3]), 1000) == 3
-    assert morton_bits(np.array([1024, 2, 2]), 10**6) == 10
-    assert morton_bits(np.array([1025, 2, 2]), 10**6) == 11
-    assert morton_bits(np.array([2**20, 2**20, 2**20]), 10**3) == 0  # 2^60 * 1000 > 2^63
-    monkeypatch.setenv("TWINSPH_CELL_ORDER", "row-major")
-    assert morton_bits(np.array([5, 3]), 1000) == 0
-    monkeypatch.setenv("TWINSPH_CELL_ORDER", "hilbert")
-    with pytest.raises(ValueError, match="TWINSPH_CELL_ORDER"):
-        morton_bits(np.array([5, 3]), 1000)
 

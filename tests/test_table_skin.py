@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 import twinsph
 from twinsph import cases
 from twinsph.checkpoint import write_checkpoint
-from twinsph.grid import MAX_CELLS_PER_SUPPORT, MAX_TABLE_SKIN, keeps_table, stencil_reach
+from twinsph.grid import MAX_CELLS_PER_SUPPORT, MAX_TABLE_SKIN, keeps_table
 from twinsph.particles import FLUID, LOST
 from twinsph.reference.table import (
     brute_force_pairs,
@@ -37,7 +37,7 @@ def _sorted(pairs: np.ndarray) -> np.ndarray:
        cells=st.integers(0, 12), periodic=st.booleans())
 def test_cells_widen_by_the_skin_and_the_reach_stays_n(n, skin, cells, periodic):
     """Cells of (2h + s)/n on a free axis, of at least that on a periodic one, and the reach
-    each backend derives from the grid is n either way."""
+    of the grid is n either way."""
     h = 0.01
     edge = (2 * h + skin * h) / n
     length = edge * (2 * n + 1 + cells) * (1.0 + 0.37 / (2 * n + 1))  # not a whole number
@@ -45,8 +45,7 @@ def test_cells_widen_by_the_skin_and_the_reach_stays_n(n, skin, cells, periodic)
                      cells_per_support=n, skin=skin * h)
     assert grid.cell_size[1] == pytest.approx(edge, rel=1e-12)
     assert grid.cell_size[0] >= edge * (1 - 1e-12)
-    assert stencil_reach(grid.support, grid.cell_size[0]) == n
-    assert stencil_reach(grid.support, grid.cell_size[1]) == n
+    assert grid.reach == n
 
 
 def test_the_rule_keeps_a_table_up_to_half_the_skin():

@@ -50,7 +50,7 @@ def make_backend(name: str, particles, bodies, params, plan, domain, precision=N
 
         return GpuBackend(particles, bodies, params, plan, domain, precision)
     if name == "parallel":
-        from twinsph.reference.parallel import ParallelBackend
+        from twinsph.cpu.backend import ParallelBackend
 
         return ParallelBackend(particles, bodies, params, plan, domain, precision)
     from twinsph.reference.backend import ReferenceBackend

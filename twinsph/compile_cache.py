@@ -40,14 +40,16 @@ def default_root() -> Path:
 
 
 def compiled_sources() -> list[Path]:
-    """The folders of the packages with Numba stages: twinsph itself and twinsph.reference
-    (wherever the install put it: beside twinsph in a checkout, inside it in a wheel)."""
+    """The folders of the packages with Numba stages: twinsph itself, twinsph.reference and
+    twinsph.cpu (wherever the install put them: beside twinsph in a checkout, inside it in
+    a wheel)."""
     import importlib.util
 
-    spec = importlib.util.find_spec("twinsph.reference")
     folders = [Path(__file__).resolve().parent]
-    if spec is not None and spec.origin:
-        folders.append(Path(spec.origin).resolve().parent)
+    for package in ("twinsph.reference", "twinsph.cpu"):
+        spec = importlib.util.find_spec(package)
+        if spec is not None and spec.origin:
+            folders.append(Path(spec.origin).resolve().parent)
     return folders
 
 

@@ -24,9 +24,8 @@ import numpy as np
 
 #: The largest cells_per_support the tables take (a 7^d stencil).
 MAX_CELLS_PER_SUPPORT = 3
-#: The largest table skin [h]. Wider cells test more candidates than the rebuilds they save
-#: are worth (benchmarks/NOTES.md, session 13), and `stencil_reach` needs support / edge
-#: above n - 1.
+#: The largest table skin [h]: wider cells test more candidates than the rebuilds they save
+#: are worth (the decisions record, "table skin").
 MAX_TABLE_SKIN = 0.3
 
 
@@ -37,6 +36,7 @@ class Grid(NamedTuple):
     periodic: np.ndarray  # (d,) int8, 1 on periodic axes
     box_length: np.ndarray  # (d,) domain extent per axis [m]
     support: float  # interaction radius 2h [m]
+    reach: int  # cells_per_support n: the stencil reaches n cells each way, (2n + 1)^d cells
 
 
 def make_grid(lo, hi, support: float, periodic_axes=(), cells_per_support: int = 1,
@@ -71,18 +71,9 @@ def make_grid(lo, hi, support: float, periodic_axes=(), cells_per_support: int =
         else:
             shape[axis] = max(1, int(math.ceil(length[axis] / edge)))
             cell[axis] = edge
-    return Grid(lo, cell, shape, periodic, length, float(support))
+    return Grid(lo, cell, shape, periodic, length, float(support), int(cells_per_support))
 
 
-def stencil_reach(support, cell_size0):
-    """The cells_per_support n a grid was made with, from its support and first cell edge:
-    the stencil reaches n cells each way. Without a skin a free axis has support / edge = n
-    exactly, a periodic one (whole cells of at least the edge, 2n + 1 or more of them)
-    between n - 1/2 and n; a skin up to MAX_TABLE_SKIN keeps it above n - 1 (2.28 at n = 3
-    on a periodic axis of 7 cells), so rounding up gives n. Derived, not stored: a
-    seventh member of `Grid` slowed the reference's 2D force pass by 9-13%
-    (benchmarks/NOTES.md, session 11)."""
-    return int(math.ceil(support / cell_size0 - 1e-9))
 
 
 def rebuilds_early(last: float, before: float, skin: float) -> bool:

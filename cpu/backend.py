@@ -1,26 +1,17 @@
-"""The multi-core CPU backend: the reference's own pair stages, compiled with Numba's
-parallel=True, for users without an NVIDIA card.
+"""The multi-core CPU backend ('parallel'): the reference's stages on several threads, for
+users without an NVIDIA card, with the reference's results to the bit.
 
-There is no second copy of the physics. `compute_density_pressure` and `compute_force`
-(reference/density.py, force.py) loop over blocks of particles with `prange`; compiled
-serially, as the reference does, prange is range and one block holds every particle.
-Here the same Python functions are compiled a second time with parallel=True, and prange
-hands one block to each thread. Every particle sums over its own neighbours and writes only
-its own entries (a gather, never a scatter), so no two threads write the same place and
-each sum runs in the serial order: the results equal the reference's to the bit, whatever
-the number of threads. The per-body force and torque sums stay in `move_body`, serial, in
-particle order.
-
-The blocks are contiguous index ranges holding equal numbers of particles that take part
-in the pair stages (fluid and body particles; walls do no work as the particle a). Every
-few steps the particles are re-stored in cell order (ParallelBackend.reorder), so that a
-thread's neighbours stay near each other in memory however the flow mixes them; the
-linked lists keep the original index order, so the sums, and the results, do not change.
-`advect` is compiled the same way (each particle moves itself; the fault's lowest index
-is a min-reduction), and so are the one-pass integrator's Tait pressure loop and the cell
-hashes of the table build (its linking stays serial: each list is a chain). The other
+There is no second copy of the physics: the loops of cpu/loops.py run the reference's own
+per-particle functions over blocks of particles, one block a thread (a pool of Python
+threads, each running a Numba loop compiled with nogil). The pair stages' blocks are
+contiguous index ranges holding equal numbers of particles that take part in the pair
+stages (fluid and body particles; walls do no work as the particle a). Every few table
+builds the particles are re-stored in cell order (`ParallelBackend.reorder`), so that a
+thread's neighbours stay near each other in memory however the flow mixes them; the linked
+lists keep the original index order, so the sums, and the results, do not change. The other
 stages (move_body, the time step and the watch) are O(N) and light; they run serially, as
-in the reference.
+in the reference. The per-body force and torque sums stay in `move_body`, serial, in
+particle order.
 
 Threads: `threads=` here, else Numba's current count (`numba.set_num_threads`, or the
 environment variable NUMBA_NUM_THREADS; by default every core).
@@ -28,42 +19,18 @@ environment variable NUMBA_NUM_THREADS; by default every core).
 
 from __future__ import annotations
 
-import types
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import fields
 
 import numba
 import numpy as np
-from numba import njit
 
 from ..particles import BODY, FLUID, Bodies, Particles
-from . import advect as advect_module
-from . import density, force, table
-from .backend import ReferenceBackend
-from .periodic import wrap_into_box
-from .watch import drop_outside
-
-
-def parallel_twin(dispatcher):
-    """The Python function behind a serial `njit` stage, compiled again with parallel=True.
-
-    The twin is a copy of the function under its own qualified name, because Numba's disk
-    cache is keyed by the function's name and not by the compile flags: without it the
-    serial and the parallel compilations would overwrite each other in the cache.
-    """
-    function = dispatcher.py_func
-    twin = types.FunctionType(function.__code__, function.__globals__,
-                              function.__name__ + "_parallel", function.__defaults__,
-                              function.__closure__)
-    twin.__qualname__ = function.__qualname__ + "_parallel"
-    twin.__doc__ = function.__doc__
-    return njit(cache=True, parallel=True)(twin)
-
-
-compute_density_pressure = parallel_twin(density.compute_density_pressure)
-compute_force = parallel_twin(force.compute_force)
-advect = parallel_twin(advect_module.advect)
-tait_pressures = parallel_twin(density.tait_pressures)
-build_table_in_rank_order = parallel_twin(table.build_table_in_rank_order)
+from ..reference.advect import FORCES_ONLY, NONE_FAR
+from ..reference.backend import ReferenceBackend
+from ..reference.periodic import wrap_into_box
+from ..reference.watch import drop_outside
+from . import loops
 
 
 def balanced_blocks(kind: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -83,8 +50,9 @@ class ParallelBackend(ReferenceBackend):
     Every `reorder_interval` table builds the particles are re-stored in the order of their
     cells (ties by original index), so that the neighbours a thread reads lie near each
     other in memory: once a flow has mixed the particles, the passes read memory at random
-    and slow down several times (benchmarks/NOTES.md). The lists are linked in ascending
-    original index (`build_table_in_rank_order`), so every sum keeps the reference's order.
+    and slow down several times (the decisions record, "cell order on the CPU"). The lists
+    are linked in ascending original index (cpu/loops.py `build_table_in_rank_order`), so
+    every sum keeps the reference's order.
     Body particles keep their slots, so `move_body` sums them in the reference's order.
     `self.rank[slot]` is the original index of the particle in a slot; everything the driver
     reads (state, derivatives, neighbour counts and pairs, faults) is in original order.
@@ -106,9 +74,11 @@ class ParallelBackend(ReferenceBackend):
                              "an integer >= 0 (table builds between reorders; 0: never)")
         self.threads = threads
         self.reorder_interval = reorder_interval
-        self.device = f"CPU, {threads} threads (Numba parallel)"
+        self.device = f"CPU, {threads} threads (Numba, nogil)"
         self.blocks = balanced_blocks(self.particles.kind, threads)
+        self.even_blocks = np.linspace(0, self.particles.n, threads + 1).astype(np.int64)
         self.slot_of = np.arange(self.particles.n, dtype=np.int64)  # inverse of rank
+        self.pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
 
     # ------------------------------------------------------------------ storage order
     def _per_particle_arrays(self):
@@ -134,7 +104,7 @@ class ParallelBackend(ReferenceBackend):
         source = np.arange(kind.shape[0])  # new slot s takes the particle of slot source[s]
         source[movable] = movable[np.lexsort((self.rank[movable], cell))]
         for array in self._per_particle_arrays():
-            # np.take: 5x faster than array[source] on 25 arrays (benchmarks/NOTES.md)
+            # np.take: 5x faster than array[source] on 25 arrays
             array[...] = np.take(array, source, axis=0)
         self.rank = self.rank[source]
         self.slot_of[self.rank] = np.arange(kind.shape[0])
@@ -145,6 +115,14 @@ class ParallelBackend(ReferenceBackend):
         return array[self.slot_of]
 
     # ------------------------------------------------------------------ stages
+    def run_blocks(self, loop, bounds, *args) -> list:
+        """loop(bounds[j], bounds[j + 1], *args) for every block j, one block a thread (the
+        loops of cpu/loops.py release the GIL); their results in block order."""
+        calls = [(int(bounds[j]), int(bounds[j + 1])) for j in range(len(bounds) - 1)]
+        if len(calls) == 1:
+            return [loop(*calls[0], *args)]
+        return list(self.pool.map(lambda call: loop(*call, *args), calls))
+
     def rebuild_table(self) -> None:
         builds = self.table_builds
         if self.reorder_interval and builds and builds % self.reorder_interval == 0:
@@ -152,35 +130,35 @@ class ParallelBackend(ReferenceBackend):
         pt = self.particles
         if self.grid.periodic.any():
             wrap_into_box(pt.x, self.grid.periodic, self.grid.lo, self.grid.box_length)
-        outside = build_table_in_rank_order(pt.x, pt.kind, self.grid, self.head,
-                                            self.next_in_cell, self.cell_of, self.slot_of)
+        self.run_blocks(loops.hash_block, self.even_blocks, pt.x, pt.kind, self.grid,
+                        self.cell_of)
+        outside = loops.link_in_rank_order(pt.kind, self.head, self.next_in_cell, self.cell_of,
+                                           self.slot_of)
         if outside and self.params.on_leave == "drop":
             dropped = drop_outside(pt.x, pt.v, pt.kind, self.cell_of)
             if dropped:  # dropped particles no longer take work
                 self.lost += dropped
                 self.blocks = balanced_blocks(pt.kind, self.threads)
 
-    # the same stage functions as the reference's, compiled with parallel=True
-    density_stage = staticmethod(compute_density_pressure)
-    force_stage = staticmethod(compute_force)
-    advect_stage = staticmethod(advect)
-    pressure_stage = staticmethod(tait_pressures)
+    # the stages: cpu/loops.py's blocks of the reference's per-particle functions, the
+    # pair sums over `blocks` (equal work), the per-particle updates over `even_blocks`
+    def density_stage(self, state, table, phys, density_step, rates) -> None:
+        self.run_blocks(loops.density_block, self.blocks, state, table, phys, rates)
+        self.run_blocks(loops.update_block, self.even_blocks, state, table, phys, density_step,
+                        rates)
 
-    def compute_density_pressure(self, density_step: float = 0.0) -> None:
-        numba.set_num_threads(self.threads)
-        super().compute_density_pressure(density_step)
+    def force_stage(self, state, frames, table, phys, rates) -> None:
+        self.run_blocks(loops.force_block, self.blocks, state, frames, table, phys, rates)
 
-    def compute_force(self) -> None:
-        numba.set_num_threads(self.threads)
-        super().compute_force()
+    def pressure_stage(self, state, table, phys) -> None:
+        self.run_blocks(loops.pressure_block, self.even_blocks, state, table, phys)
 
-    def compute_rates(self) -> None:
-        numba.set_num_threads(self.threads)
-        super().compute_rates()
-
-    def advect(self, phase: str, dt: float, t: float = 0.0) -> None:
-        numba.set_num_threads(self.threads)
-        super().advect(phase, dt, t)
+    def advect_stage(self, phase, dt, damping, max_move, motion, start, rank, phys) -> int:
+        if phase == FORCES_ONLY:
+            return -1
+        far = min(self.run_blocks(loops.advect_block, self.even_blocks, phase, dt, damping,
+                                  max_move, motion, start, rank, phys))
+        return int(far) if far != NONE_FAR else -1
 
     # ------------------------------------------------------------------ the driver's view
     def state(self) -> tuple[Particles, Bodies]:
