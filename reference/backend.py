@@ -18,7 +18,7 @@ from ..scene import Parameters
 from . import advect as advect_module
 from .advect import PHASES, fluid_time_step, time_step
 from .arrays import DensityRates, ForceRates, PairState, SurfaceFrames, Table
-from .body import body_time_step, move_body
+from .body import BodyFrames, BodyLoads, BodyMotion, BodyParticles, body_time_step, move_body
 from .density import compute_density_pressure, tait_pressures
 from .force import compute_force
 from .periodic import wrap_into_box
@@ -175,12 +175,21 @@ class ReferenceBackend:
 
     def move_body(self, phase: str, dt: float) -> None:
         pt, bd = self.particles, self.bodies
-        move_body(PHASES[phase], dt, pt.x, pt.v, pt.m, self.acc, self.contact_acc, pt.kind,
-                  pt.body_id, pt.normal, pt.tangent1, pt.tangent2, bd.mass, bd.inertia,
-                  bd.center, bd.velocity, bd.angle, bd.quaternion, bd.omega, bd.fixed,
-                  bd.offset, bd.offset_normal, bd.offset_tangent1, bd.offset_tangent2,
-                  bd.force, bd.torque, bd.contact_force, bd.contact_torque,
-                  self.phys.gravity, *self.body_start)
+        particles = BodyParticles(pt.x, pt.v, pt.m, self.acc, self.contact_acc, pt.kind,
+                                  pt.body_id, pt.normal, pt.tangent1, pt.tangent2)
+        frames = BodyFrames(bd.offset, bd.offset_normal, bd.offset_tangent1,
+                            bd.offset_tangent2)
+        move_body(PHASES[phase], dt, particles, self.body_motion(), frames, self.body_loads(),
+                  self.phys.gravity, self.body_start)
+
+    def body_motion(self) -> BodyMotion:
+        bd = self.bodies
+        return BodyMotion(bd.mass, bd.inertia, bd.center, bd.velocity, bd.angle, bd.quaternion,
+                          bd.omega, bd.fixed)
+
+    def body_loads(self) -> BodyLoads:
+        bd = self.bodies
+        return BodyLoads(bd.force, bd.torque, bd.contact_force, bd.contact_torque)
 
     # ------------------------------------------------------------------ the driver's view
     def clock(self, t: float) -> float:
@@ -192,9 +201,8 @@ class ReferenceBackend:
         dt_body = np.inf
         if self.plan.has_bodies:
             bd = self.bodies
-            dt_body = body_time_step(bd.mass, bd.inertia, bd.quaternion, bd.force, bd.torque,
-                                     bd.contact_force, bd.contact_torque, self.phys.gravity,
-                                     bd.radius, bd.fixed, self.phys.h)
+            dt_body = body_time_step(self.body_motion(), self.body_loads(), self.phys.gravity,
+                                     bd.radius, self.phys.h)
         return time_step(dt_f, dt_cv, dt_body, self.phys)
 
     def check(self) -> tuple[int, int]:
