@@ -5,9 +5,9 @@
 //   time_step          dt = CFL min(dt_f, dt_cv, dt_body) into a device scalar; commits
 //                      the step's first fault
 // dt and the clock arrive as device scalars (float64 in either precision): no stage waits
-// for the host. Defines: DAMPING (settling phase), USE_SHIFTING, CONTINUITY,
-// PREDICTOR_CORRECTOR, VERLET_DUALSPHYSICS, USE_BODIES, USE_LAMINAR_VISCOSITY, USE_DBC (with
-// VERLET_DUALSPHYSICS: the dynamic boundary particles' densities too).
+// for the host. Defines: DAMPING (settling phase), USE_SHIFTING, SUMMATION (else continuity),
+// PREDICTOR_CORRECTOR, ONE_PASS, USE_BODIES, USE_LAMINAR_VISCOSITY, USE_DBC (with
+// ONE_PASS: the dynamic boundary particles' densities too).
 #include "sph.cuh"
 #if USE_BODIES
 #include "rigid.cuh"
@@ -34,7 +34,7 @@ extern "C" __global__ void advect(
     const signed char* __restrict__ kind,   // input: (n,)
     const int* __restrict__ original_id,    // input: (n,)
     REAL* __restrict__ x_start,             // input/output: (n, DIM) step start (PREDICTOR_CORRECTOR)
-    REAL* __restrict__ v_start,             // input/output: (n, DIM) or v^{n-1} (VERLET_DUALSPHYSICS)
+    REAL* __restrict__ v_start,             // input/output: (n, DIM) or v^{n-1} (ONE_PASS)
     REAL* __restrict__ rho_start,           // input/output: (n,) or rho^{n-1}
     double largest_move,                    // input: one cell [m]; a longer move is a fault
     REAL rho0,                              // input: [kg/m^3], the walls' floor (USE_DBC)
@@ -43,7 +43,7 @@ extern "C" __global__ void advect(
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
     if (a >= n) return;
-#if USE_DBC && VERLET_DUALSPHYSICS
+#if USE_DBC && ONE_PASS
     if (kind[a] == WALL && (phase == VERLET_STEP || phase == VERLET_EULER)) {
         // a dynamic boundary particle: its density by the same step, no lower than rho0
         // (velocity Verlet's density stage carries it otherwise); it does not move
@@ -100,7 +100,7 @@ extern "C" __global__ void advect(
             move2 += step * step;
         }
         rho_start[a] = rho[a];
-#if CONTINUITY
+#if !SUMMATION
         rho[a] += half * drho[a];
 #endif
     } else {  // CORRECT
@@ -119,12 +119,12 @@ extern "C" __global__ void advect(
             x[a * DIM + k] = new_x;
             move2 += step * step;
         }
-#if CONTINUITY
+#if !SUMMATION
         rho[a] = R(2.0) * (rho_start[a] + half * drho[a]) - rho_start[a];
 #endif
     }
 #endif
-#if VERLET_DUALSPHYSICS
+#if ONE_PASS
     else if (phase == VERLET_STEP || phase == VERLET_EULER) {
         // x^{n+1} = x^n + dt v^n + dt^2/2 a^n; v^{n+1} = v^{n-1} + 2 dt a^n (or, Euler,
         // v^n + dt a^n); rho likewise (reference/advect.py)
@@ -229,7 +229,7 @@ extern "C" __global__ void time_step(
         __syncthreads();
     }
     if (t != 0) return;
-    // dt_f = min_a sqrt(h / |a_a|), dt_cv = min_a h / (c0 + visc_max_a) (FORMULAS.md 7)
+    // dt_f = min_a sqrt(h / |a_a|), dt_cv = min_a h / (c0 + visc_max_a) (docs/theory.md section 7)
     const double largest_acc2 = acc2_s[0];
     double dt_f = __longlong_as_double(0x7ff0000000000000LL);  // inf
     if (largest_acc2 > 0.0) dt_f = sqrt(h / sqrt(largest_acc2));

@@ -95,8 +95,7 @@ class GpuBackend:
             self.kernels["body"] = StageKernels("body", config)
         self.phys_buffer = as_device_bytes(
             pack_physics(params, self.grid.box_length, self.real, self.kind_masses))
-        self.grid_buffer = as_device_bytes(
-            pack_grid(self.grid, table_module.morton_bits(self.grid.shape, particles.n)))
+        self.grid_buffer = as_device_bytes(pack_grid(self.grid))
         self.particles = DeviceParticles(particles, self.fields, cells, self.real, self.gather)
         self.rigid = (body_module.DeviceBodies(particles, bodies, params.gravity, self.real)
                       if plan.has_bodies else None)

@@ -62,43 +62,40 @@ extern "C" __global__ void compute_density_rate(
 #pragma unroll
     for (int k = 0; k < DIM; ++k) va[k] = v[a * DIM + k];
     const REAL rho_a = rho[a];
-    // One pair inside the support: b, a fluid neighbour or (USE_DBC) a wall particle.
+    // One pair inside the support (reference/density.py density_sums): b, a fluid
+    // neighbour or (USE_DBC) a wall particle.
     auto add_pair = [&](int b) {
         REAL rab[DIM];
+        const REAL r2 = pair_vector(x, a, b, P, rab);
+        const REAL r = sqrt(r2);
+        REAL vdotr = R(0.0);
 #if USE_DBC
         if (kind[b] == WALL) {
-            // a dynamic boundary particle: in the continuity sum as a particle at rest (no
-            // diffusion with it, not a fluid neighbour)
-            rate += wall_continuity_term(x, va, m, a, b, WALL, v, P, rab);
+            // a dynamic boundary particle: in the continuity sum as a particle at rest, with
+            // no diffusion (not a fluid neighbour)
+#pragma unroll
+            for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
+            rate = continuity(rate, vdotr, gradient_factor(r, P.inv_h, P.grad_norm),
+                              particle_mass(m, b, WALL, P));
             return;
         }
 #endif
-        REAL r2 = pair_vector(x, a, b, P, rab);
-        REAL r = sqrt(r2);
-        REAL q = r / P.h;
+        const REAL q = r / P.h;
         const REAL m_b = particle_mass(m, b, FLUID, P);
         ++count;
 #if USE_SHIFTING
-        {
-            // sum_b V_b [1 + R (W_ab/W(dx))^n] grad W_ab, R = 0.2, n = 4 (Sun et al. 2017)
-            REAL ratio = kernel_w(q, P.alpha_d) / P.w_dx;
-            REAL ratio2 = ratio * ratio;  // ratio**4 by squaring, as Numba computes it
-            REAL weight = (m_b / rho[b]) * (R(1.0) + R(0.2) * (ratio2 * ratio2)) *
-                          gradient_factor(r, P.inv_h, P.grad_norm);
-#pragma unroll
-            for (int k = 0; k < DIM; ++k) gradient_c[k] += weight * rab[k];
-        }
+        shifting_gradient(gradient_c, m_b, rho[b], r, q, rab, P);
 #endif
 #if SUMMATION
-        rho_sum += m_b * kernel_w(q, P.alpha_d);
+        rho_sum = summation(rho_sum, m_b, q, P);
 #else
-        // grad_a W_ab = f r_ab
-        REAL f = gradient_factor(r, P.inv_h, P.grad_norm);
-        // continuity with delta-SPH (continuity.cuh)
-        REAL vdotr = R(0.0);
+        const REAL f = gradient_factor(r, P.inv_h, P.grad_norm);
 #pragma unroll
         for (int k = 0; k < DIM; ++k) vdotr += (va[k] - v[b * DIM + k]) * rab[k];
-        add_continuity_pair(rate, vdotr, f, m_b, rho_a, rho[b], rho_a, rho[b], rab, P);
+        rate = continuity(rate, vdotr, f, m_b);
+#if USE_DELTA
+        rate = density_diffusion(rate, f, m_b / rho[b], rho_a, rho[b], rab, P);
+#endif
 #endif
     };
     // fluid neighbours and (USE_DBC) wall particles; walls without DBC and bodies act
@@ -123,7 +120,7 @@ extern "C" __global__ void compute_density_rate(
 #endif
 }
 
-// p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994; FORMULAS.md 2)
+// p = B [(rho/rho0)^gamma - 1] + p_background (Monaghan 1994; docs/theory.md section 2)
 __device__ __forceinline__ REAL tait_pressure(REAL rho, const Physics& P) {
     return P.B * (pow(rho / P.rho0, P.gamma) - R(1.0)) + P.p_background;
 }

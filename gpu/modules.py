@@ -14,7 +14,6 @@ denormals, for little gain in these memory- and latency-bound kernels.
 from __future__ import annotations
 
 import functools
-import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,13 +36,13 @@ KERNELS = {
 STAGE_DEFINES = {
     "table": ("DIM", "PERIODIC_MASK", "REACH"),
     "density": ("DIM", "PERIODIC_MASK", "REACH", "KERNEL_WENDLAND", "SUMMATION", "USE_DELTA",
-                "DELTA_HYDROSTATIC", "USE_SHIFTING", "USE_DBC", "PAIR_BATCH", "UNIFORM_MASS"),
+                "DELTA_HYDROSTATIC", "USE_SHIFTING", "USE_DBC", "UNIFORM_MASS"),
     "force": ("DIM", "PERIODIC_MASK", "REACH", "KERNEL_WENDLAND", "USE_WALLS", "USE_BODIES",
               "USE_ARTIFICIAL_VISCOSITY", "USE_LAMINAR_VISCOSITY", "USE_GRAVITY", "ONE_PASS",
-              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC", "PAIR_BATCH",
-              "UNIFORM_MASS", "FRAME_BY_ID"),
-    "advect": ("DIM", "DAMPING", "USE_SHIFTING", "CONTINUITY", "PREDICTOR_CORRECTOR",
-               "VERLET_DUALSPHYSICS", "USE_BODIES", "USE_LAMINAR_VISCOSITY", "USE_DBC"),
+              "USE_DELTA", "DELTA_HYDROSTATIC", "DELTA_LAGGED", "USE_DBC", "UNIFORM_MASS",
+              "FRAME_BY_ID"),
+    "advect": ("DIM", "DAMPING", "USE_SHIFTING", "SUMMATION", "PREDICTOR_CORRECTOR",
+               "ONE_PASS", "USE_BODIES", "USE_LAMINAR_VISCOSITY", "USE_DBC"),
     "body": ("DIM",),
 }
 
@@ -83,21 +82,6 @@ class SceneConfig:
         return tuple(opts)
 
 
-#: Pairs each thread queues before its warp sums them (sph.cuh PairQueue); 0 sums each pair
-#: where the candidate scan finds it. TWINSPH_PAIR_BATCH overrides it (for comparisons).
-#: 0: timed on an H100, the queue of 16 made the 3D one-pass step slower, 3.45 -> 3.95 ns per
-#: particle-step (benchmarks/NOTES.md, session 12).
-PAIR_BATCH = 0
-
-
-def pair_batch() -> int:
-    """PAIR_BATCH, or TWINSPH_PAIR_BATCH (0 to 64)."""
-    value = os.environ.get("TWINSPH_PAIR_BATCH", str(PAIR_BATCH))
-    if not value.isdigit() or int(value) > 64:
-        raise ValueError(f"TWINSPH_PAIR_BATCH={value!r} is not valid: expected 0 to 64")
-    return int(value)
-
-
 def scene_config(params, plan, precision: str, uniform_mass: bool = False,
                  frames_by_id: bool = False) -> SceneConfig:
     """The switches of a scene: dimension, kernel, density method and terms, wall model,
@@ -115,7 +99,6 @@ def scene_config(params, plan, precision: str, uniform_mass: bool = False,
         "REACH": params.cells_per_support,
         "KERNEL_WENDLAND": int(params.kernel == "wendland"),
         "SUMMATION": int(not continuity),
-        "CONTINUITY": int(continuity),
         "USE_DELTA": int(continuity and params.delta > 0),
         "DELTA_HYDROSTATIC": int(continuity and params.delta > 0
                                  and params.delta_method == "fourtakas"),
@@ -130,11 +113,9 @@ def scene_config(params, plan, precision: str, uniform_mass: bool = False,
         "USE_GRAVITY": int(any(g != 0.0 for g in params.gravity)),
         "DAMPING": int(params.damping_time > 0),
         "PREDICTOR_CORRECTOR": int(params.integrator == "predictor-corrector"),
-        "VERLET_DUALSPHYSICS": int(plan.one_pass),
         "ONE_PASS": int(plan.one_pass),
         "DELTA_LAGGED": int(plan.one_pass and continuity and params.delta > 0
                             and params.delta_lagged),
-        "PAIR_BATCH": pair_batch(),
         "UNIFORM_MASS": int(uniform_mass),
         "FRAME_BY_ID": int(frames_by_id),
     }

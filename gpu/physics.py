@@ -24,7 +24,7 @@ PHYSICS_SCALARS = (
 GRID_DTYPE = np.dtype([
     ("lo", np.float64, 3), ("cell_size", np.float64, 3), ("box_length", np.float64, 3),
     ("shape", np.int32, 3), ("n_cells", np.int32), ("dim", np.int32),
-    ("morton_bits", np.int32), ("pad_", np.int32, 2),
+    ("pad_", np.int32, 3),
 ])
 
 
@@ -101,9 +101,8 @@ def pack_physics(params: Parameters, box_length: np.ndarray, real,
     return out
 
 
-def pack_grid(grid, morton_bits: int = 0) -> np.ndarray:
-    """`struct Grid` from a twinsph.grid.Grid (lo, cell_size, shape, box_length) and the
-    bits per axis of the cells' sort order (gpu/table.py `morton_bits`; 0: row-major)."""
+def pack_grid(grid) -> np.ndarray:
+    """`struct Grid` from a twinsph.grid.Grid (lo, cell_size, shape, box_length)."""
     dim = len(grid.lo)
     out = np.zeros(1, GRID_DTYPE)
     for name, value in (("lo", grid.lo), ("cell_size", grid.cell_size),
@@ -116,7 +115,6 @@ def pack_grid(grid, morton_bits: int = 0) -> np.ndarray:
     out["shape"] = shape
     out["n_cells"] = int(np.prod(grid.shape))
     out["dim"] = dim
-    out["morton_bits"] = morton_bits
     return out
 
 

@@ -85,8 +85,7 @@ struct Grid {
     int shape[3];          // cells per axis (1 on unused axes)
     int n_cells;
     int dim;
-    int morton_bits;       // bits per axis of a cell's Z-order code (table.cu); 0: row-major
-    int pad_[2];
+    int pad_[3];
 };
 
 // ------------------------------------------------------------------ the cell of a particle
@@ -125,7 +124,7 @@ __device__ __forceinline__ REAL particle_mass(const REAL* __restrict__ m, int i,
 #endif
 }
 
-// ------------------------------------------------------------------ kernels (FORMULAS.md 1)
+// ------------------------------------------------------------------ kernels (docs/theory.md section 1)
 // W = alpha_d w(q); Wendland w = (1 - q/2)^4 (2q + 1); cubic piecewise in q. Same order of
 // operations as reference/kernels.py, so float64 results agree to the last bit.
 __device__ __forceinline__ REAL kernel_w(REAL q, REAL alpha_d) {
@@ -216,18 +215,17 @@ __device__ __forceinline__ int neighbour_cell(const Grid& G, const int centre[3]
     return hash;
 }
 
-// The stencil walked as runs of sorted particles. In the row-major cell order (table.cu,
-// morton_bits 0) the cells c-REACH..c+REACH along the last axis have consecutive hashes, so
+// The stencil walked as runs of sorted particles. In the row-major cell order (table.cu) the
+// cells c-REACH..c+REACH along the last axis have consecutive hashes, so
 // their particles lie one after another in the sorted arrays: the (2 REACH + 1)^d cells are
 // (2 REACH + 1)^(d-1) runs, each from the first particle of its first non-empty cell to the
 // last of its last (as DualSPHysics walks its cells). The particles come in the same order
 // as cell by cell, so the sums are bit for bit those of a cell-by-cell walk. Where the last
-// axis is periodic (a wrapped row is not contiguous) or the cells are in Z-order, each run
-// is one cell.
+// axis is periodic (a wrapped row is not contiguous) each run is one cell.
 #define NEIGHBOUR_ROWS (DIM == 3 ? STENCIL_WIDTH * STENCIL_WIDTH : STENCIL_WIDTH)
 
 __device__ __forceinline__ bool rows_are_runs(const Grid& G) {
-    return G.morton_bits == 0 && !(PERIODIC_MASK & (1 << (DIM - 1)));
+    return !(PERIODIC_MASK & (1 << (DIM - 1)));
 }
 
 // How many runs `neighbour_run` numbers: NEIGHBOUR_ROWS, or NEIGHBOUR_CELLS one cell each.
@@ -280,47 +278,9 @@ __device__ __forceinline__ REAL distance2(const REAL* __restrict__ x, int a, int
     return pair_vector(x, a, b, P, rab);
 }
 
-// The pairs inside the support, queued before they are summed. The threads of a warp are
-// particles of the same few cells and scan the same candidates in step, but only ~15% of the
-// candidates (3D) are inside a given particle's support: summed where each is found, the
-// warp runs the pair's whole arithmetic for nearly every candidate, some lane being inside.
-// Queued, each thread keeps its own pairs (PAIR_BATCH of them) and the warp sums them all
-// when some thread's queue is full, then at the end: the pair arithmetic runs about once per
-// pair, not once per candidate. Each thread still sums its pairs in the order it found them,
-// so the results are bit for bit those of summing at once. PAIR_BATCH 0: summed at once,
-// the default: on an H100 the queue of 16 made the 3D one-pass step 14% slower (the queue's
-// stores and the warp votes cost more than the divergence they save; benchmarks/NOTES.md,
-// session 12). TWINSPH_PAIR_BATCH=16 turns it on (gpu/modules.py).
-#ifndef PAIR_BATCH
-#define PAIR_BATCH 0
-#endif
-struct PairQueue {
-#if PAIR_BATCH
-    int pending[PAIR_BATCH];
-    int filled = 0;
-#endif
-    // candidate b, inside the support or not; `pair(b)` sums one pair
-    template <class Pair>
-    __device__ __forceinline__ void offer(bool inside, int b, Pair& pair) {
-#if PAIR_BATCH
-        if (inside) pending[filled++] = b;
-        if (__any_sync(__activemask(), filled == PAIR_BATCH)) drain(pair);
-#else
-        if (inside) pair(b);
-#endif
-    }
-    template <class Pair>
-    __device__ __forceinline__ void drain(Pair& pair) {
-#if PAIR_BATCH
-        for (int j = 0; j < filled; ++j) pair(pending[j]);
-        filled = 0;
-#endif
-    }
-};
-
-// The walk over the neighbours of particle a (in cell `cell`): every candidate b != a of the
-// stencil's runs that `accept(b)` takes and that lies inside the support is queued, and
-// `pair(b)` sums it (in the order found, through the PairQueue).
+// The walk over the neighbours of particle a (in cell `cell`): `pair(b)` sums every candidate
+// b != a of the stencil's runs that `accept(b)` takes and that lies inside the support, in
+// the order of the reference's linked lists (reference/table.py neighbour_cells).
 template <class Accept, class Pair>
 __device__ __forceinline__ void sum_pairs(const REAL* __restrict__ x, int a, int cell,
                                           const Grid& G, const Physics& P,
@@ -330,15 +290,13 @@ __device__ __forceinline__ void sum_pairs(const REAL* __restrict__ x, int a, int
     int centre[3];
     cell_coords(cell, G, centre);
     const bool rows = rows_are_runs(G);
-    PairQueue queue;
     for (int c = 0; c < neighbour_runs(rows); ++c) {
         int start, end;
         if (!neighbour_run(G, centre, c, rows, cell_start, cell_end, start, end)) continue;
         for (int b = start; b < end; ++b) {
-            queue.offer(b != a && accept(b) && distance2(x, a, b, P) < P.support2, b, pair);
+            if (b != a && accept(b) && distance2(x, a, b, P) < P.support2) pair(b);
         }
     }
-    queue.drain(pair);
 }
 
 // The row of wall or body particle k (sorted) in the frame table, which holds the boundary
@@ -367,16 +325,28 @@ __device__ __forceinline__ REAL monaghan_phi(REAL q) {
     return R(0.5) * s * s;
 }
 
+// The surface frames of the wall and body particles, one row each in the frame table
+// (reference/arrays.py SurfaceFrames): outward normal, the two lattice directions, the
+// spacing along them, whether the surface is curved.
+struct SurfaceFrames {
+    const REAL* __restrict__ normal;         // (n_boundary, DIM)
+    const REAL* __restrict__ tangent1;       // (n_boundary, DIM)
+    const REAL* __restrict__ tangent2;       // (n_boundary, DIM) (3D)
+    const REAL* __restrict__ spacing;        // (n_boundary, 2) [m]
+    const signed char* __restrict__ curved;  // (n_boundary,)
+};
+
 // Gamma(y) chi(x) for a particle at r_ak = r_a - r_k from boundary particle k [m/s^2]:
 // Gamma = beta / y Phi(y/h) with y = r_ak . n_k, chi the tangential hat of the lattice
 // spacing (product of the two hats on a flat 3D lattice). Zero for y <= 0 or y >= 2h.
-// k is the particle's row in the frame table (frame_row of its sorted row, gpu/layout.py):
-// normal, tangent1, tangent2, spacing and curved hold one row per wall or body particle.
-__device__ __forceinline__ REAL boundary_strength(
-    const REAL rak[DIM], int k, const REAL* __restrict__ normal,
-    const REAL* __restrict__ tangent1, const REAL* __restrict__ tangent2,
-    const REAL* __restrict__ spacing, const signed char* __restrict__ curved, REAL h,
-    REAL beta) {
+// k is the particle's row in the frame table (frame_row of its sorted row, gpu/layout.py).
+__device__ __forceinline__ REAL boundary_strength(const REAL rak[DIM], int k,
+                                                  const SurfaceFrames& F, REAL h, REAL beta) {
+    const REAL* __restrict__ normal = F.normal;
+    const REAL* __restrict__ tangent1 = F.tangent1;
+    const REAL* __restrict__ tangent2 = F.tangent2;
+    const REAL* __restrict__ spacing = F.spacing;
+    const signed char* __restrict__ curved = F.curved;
     REAL y = R(0.0);
 #pragma unroll
     for (int d = 0; d < DIM; ++d) y += rak[d] * normal[k * DIM + d];

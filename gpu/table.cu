@@ -12,35 +12,12 @@
 // sorted position back to the particle's index in the scene.
 #include "sph.cuh"
 
-// The sort order of the cells: the row-major hash itself (morton_bits 0, the default), or
-// their Z-order (Morton) code, the bits of the cell coordinates interleaved, c_x's bit
-// above c_y's above c_z's at each level (TWINSPH_CELL_ORDER=morton). Why it was tried: in
-// 3D the 27 cells around a cell lie in 9 runs of the row-major order, a row and a plane of
-// cells apart; along a Z-order curve cells that are near in space are mostly near in
-// memory. On an H100 it was 2-5% slower (benchmarks/NOTES.md). Only the storage order
-// changes: cell_of stays the row-major hash (the neighbour loops look cells up by it) and
-// within a cell the order is still by original index, so every particle's sums add the same
-// terms in the same order.
-__device__ __forceinline__ long long cell_order_of(int hash, const Grid& G) {
-    if (G.morton_bits == 0) return (long long)hash;
-    int coord[3];
-    for (int k = DIM - 1; k >= 0; --k) {
-        coord[k] = hash % G.shape[k];
-        hash /= G.shape[k];
-    }
-    unsigned long long code = 0;
-    for (int bit = G.morton_bits - 1; bit >= 0; --bit) {
-        for (int k = 0; k < DIM; ++k) code = (code << 1) | ((coord[k] >> bit) & 1);
-    }
-    return (long long)code;
-}
-
 extern "C" __global__ void calc_hash(
     REAL* __restrict__ x,                    // input/output: (n, DIM) positions, wrapped on periodic axes
     REAL* __restrict__ v,                    // input/output: (n, DIM) velocities (zeroed for dropped particles)
     signed char* __restrict__ kind,          // input/output: (n,) FLUID/WALL/BODY/LOST (dropped -> LOST)
     const int* __restrict__ original_id,     // input: (n,) index of each particle in the scene
-    long long* __restrict__ sort_key,        // output: (n,) cell order * n + original_id (outside: last)
+    long long* __restrict__ sort_key,        // output: (n,) cell hash * n + original_id (outside: last)
     int* __restrict__ lost_count,            // input/output: particles dropped so far
     const Grid* __restrict__ grid,           // input: the cell grid
     int drop,                                // input: 1 = on_leave 'drop'
@@ -73,9 +50,8 @@ extern "C" __global__ void calc_hash(
             atomicAdd(lost_count, 1);
         }
     }
-    // outside the grid: after every cell (row-major: n_cells; Z-order: 2^(DIM bits))
-    long long last = G.morton_bits == 0 ? (long long)G.n_cells : 1LL << (DIM * G.morton_bits);
-    long long bucket = hash < 0 ? last : cell_order_of(hash, G);
+    // outside the grid: after every cell
+    long long bucket = hash < 0 ? (long long)G.n_cells : (long long)hash;
     sort_key[i] = bucket * (long long)n + (long long)original_id[i];
 }
 

@@ -8,41 +8,19 @@ its terms in the reference's order), a gather of the state into that order (the 
 are sorted: each one names its particle, and sorted_index says where that particle is
 stored), and each cell's [start, end) in the sorted arrays. The cell of a sorted row is not
 stored: each kernel recomputes it from the position (sph.cuh cell_of). The cells are sorted
-in row-major order; TWINSPH_CELL_ORDER=morton sorts them along a Z-order curve instead
-(table.cu `cell_order_of`; the hash that the neighbour loops look cells up by stays
-row-major).
-Measured on an H100 (benchmarks/NOTES.md, session 6) the Z-order was 2-5% slower in 3D, so
-it is not the default.
+in row-major order (a Z-order of the cells was 2-5% slower in 3D: the decisions record,
+"cell order on the GPU").
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
 THREADS = 256
 DISPLACEMENT_THREADS = 256  # table.cu DISPLACEMENT_THREADS
 MAX_DISPLACEMENT_BLOCKS = 1024
-#: TWINSPH_CELL_ORDER=morton sorts the cells along a Z-order curve (for comparisons).
-CELL_ORDERS = ("row-major", "morton")
-
-
-def morton_bits(shape, n: int) -> int:
-    """Bits per axis of the cells' Z-order code, or 0 (row-major order) where the sort key
-    (code * n + original index, the outside bucket 2^(d bits) last) would not fit in an
-    int64, or unless TWINSPH_CELL_ORDER asks for morton."""
-    order = os.environ.get("TWINSPH_CELL_ORDER", "row-major")
-    if order not in CELL_ORDERS:
-        raise ValueError(f"TWINSPH_CELL_ORDER={order!r} is not valid: expected one of "
-                         f"{CELL_ORDERS}")
-    if order == "row-major":
-        return 0
-    bits = max(1, math.ceil(math.log2(max(int(s) for s in shape))))
-    if ((1 << (len(shape) * bits)) + 1) * max(n, 1) >= 2**63:
-        return 0
-    return bits
 
 
 def blocks_for(n: int, threads: int = THREADS) -> int:

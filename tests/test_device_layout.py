@@ -143,30 +143,23 @@ def test_gather_mode_follows_the_scene_size_and_the_environment(monkeypatch):
         gather_mode(10)
 
 
-def test_dynamic_boundary_walls_compile_without_the_wall_force_or_frames(monkeypatch):
-    """boundary='dbc': USE_DBC on, USE_WALLS off, no frame table; the pair queue's length
-    from TWINSPH_PAIR_BATCH, refused outside 0..64."""
+def test_dynamic_boundary_walls_compile_without_the_wall_force_or_frames():
+    """boundary='dbc': USE_DBC on, USE_WALLS off, no frame table."""
     from twinsph import cases
-    from twinsph.gpu.modules import PAIR_BATCH, scene_config
+    from twinsph.gpu.modules import scene_config
     from twinsph.plan import make_plan
 
-    monkeypatch.delenv("TWINSPH_PAIR_BATCH", raising=False)
     scene = cases.get("dam-break", 3, dx=0.146 / 4, boundary="dbc")
     params = scene.resolve()
     particles, _ = build_particles(scene, params)
     plan = make_plan(params, particles)
     config = scene_config(params, plan, "float32")
     force = set(config.options("force"))
-    assert {"-DUSE_DBC=1", "-DUSE_WALLS=0", f"-DPAIR_BATCH={PAIR_BATCH}"} <= force
+    assert {"-DUSE_DBC=1", "-DUSE_WALLS=0"} <= force
     assert "-DUSE_DBC=1" in config.options("density")
     fields = particle_fields(3, np.float32, plan.has_frames, plan.has_bodies, params.integrator,
                              params.shifting)
     assert not {f.name for f in fields} & (FRAMES | {"frame_id"})
-    monkeypatch.setenv("TWINSPH_PAIR_BATCH", "16")
-    assert "-DPAIR_BATCH=16" in scene_config(params, plan, "float32").options("force")
-    monkeypatch.setenv("TWINSPH_PAIR_BATCH", "65")
-    with pytest.raises(ValueError, match="TWINSPH_PAIR_BATCH='65'"):
-        scene_config(params, plan, "float32")
 
 
 def test_one_mass_per_kind_leaves_the_mass_array_out():

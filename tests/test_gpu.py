@@ -440,58 +440,6 @@ def test_same_scene_twice_gives_bit_identical_results():
         assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
 
 
-PAIR_QUEUE_RUNS = [
-    ("dam-break-body", 2, {"dx": 0.0073}),
-    ("dam-break-body", 3, {"dx": 0.0146}),
-    ("dam-break", 3, {"dx": 0.0146, "boundary": "dbc", "integrator": "verlet-dualsphysics"}),
-    ("taylor-green", 2, {"dx": 0.04}),  # periodic last axis: the runs are single cells
-]
-
-
-@pytest.mark.parametrize("name,dim,params", PAIR_QUEUE_RUNS,
-                         ids=[f"{n}-{d}d" + ("-dbc-vd" if "boundary" in p else "")
-                              for n, d, p in PAIR_QUEUE_RUNS])
-def test_pair_queue_changes_nothing_to_the_bit(monkeypatch, name, dim, params):
-    """Pairs queued and summed by the warp together (sph.cuh PairQueue, TWINSPH_PAIR_BATCH=16)
-    or summed where the scan finds them (0): each thread adds its pairs in the same order,
-    so 100 float32 steps agree to the bit."""
-    results = []
-    for batch in ("0", "16"):
-        monkeypatch.setenv("TWINSPH_PAIR_BATCH", batch)
-        sim = Simulation(cases.get(name, dim, **params), backend="gpu", precision="float32")
-        sim.run(1e9, max_steps=100, progress=False)
-        results.append((sim.backend.state()[0], sim.t))
-    (p1, t1), (p2, t2) = results
-    assert t1 == t2
-    for field in ("x", "v", "rho", "p"):
-        assert np.array_equal(getattr(p1, field), getattr(p2, field)), field
-
-
-@pytest.mark.parametrize("dim", [2, 3])
-def test_cell_order_changes_storage_not_results(monkeypatch, dim):
-    """Sorting cells row-major (the default) or along a Z-order curve moves particles to other
-    slots only: within a cell they stay in original-index order and every sum keeps its
-    order, so the runs agree to the bit."""
-    from twinsph.gpu.table import morton_bits
-
-    results = []
-    for order in ("row-major", "morton"):
-        monkeypatch.setenv("TWINSPH_CELL_ORDER", order)
-        scene = cases.get("dam-break-body", dim, dx=0.0146 if dim == 3 else 0.0073)
-        sim = Simulation(scene, backend="gpu", precision="float32")
-        bits = morton_bits(sim.backend.grid.shape, sim.backend.particles.n)
-        assert (bits == 0) == (order == "row-major")
-        sim.run(1e9, max_steps=100, progress=False)
-        stored = sim.backend.particles.original_id.get()  # scene index of each slot
-        particles, bodies = sim.backend.state()
-        results.append((particles, bodies, sim.t, stored))
-    (p1, b1, t1, s1), (p2, b2, t2, s2) = results
-    assert not np.array_equal(s1, s2), "the two orders stored the particles alike"
-    assert t1 == t2
-    for name in ("x", "v", "rho", "p"):
-        assert np.array_equal(getattr(p1, name), getattr(p2, name)), name
-    for name in ("center", "velocity", "force", "torque"):
-        assert np.array_equal(getattr(b1, name), getattr(b2, name)), name
 
 
 GATHER_RUNS = [  # (case, dim, settings, CUDA graphs): every kind of gathered array
