@@ -6,10 +6,10 @@ that also keeps its own rows, so a run that stops on a fault still has them.
 Total energy (2D: per metre of depth) of fluid and body particles,
     E = sum_a m_a (|v_a|^2 / 2 - g . x_a + e(rho_a)),
 with the Tait fluid's specific internal energy e(rho) = int_rho0^rho p / rho'^2 drho'
-(FORMULAS.md 2; p = B [(rho/rho0)^gamma - 1] + p_background):
+(docs/theory.md section 2; p = B [(rho/rho0)^gamma - 1] + p_background):
     e = B / ((gamma - 1) rho0) [(rho/rho0)^(gamma-1) - 1] + (B - p_b) (1/rho - 1/rho0)
 (gamma = 1: B/rho0 ln(rho/rho0) + ...), plus the potential of the repulsive boundary force
-(reference/boundary.py, FORMULAS.md 6.2), pair by pair,
+(reference/boundary.py, docs/theory.md section 6.2), pair by pair,
     U_ak = m_a m_k / (m_a + m_k) chi(x) beta int_{y/h}^2 Phi(s)/s ds,
 whose derivative along the normal is the force's magnitude (the tangential weight chi is
 held fixed: it is the potential of the force as it acts, along n_k only). Without U a run

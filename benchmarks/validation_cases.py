@@ -2,8 +2,9 @@
 
 A `ValidationCase` turns a resolution (particle spacings across the case's length scale)
 into a scene, samples the quantities the data hold, rescales them the way each data file
-states (FORMULAS.md 10), and scores them with `benchmarks.errors`. The scheme's parameters
-are fixed per case (`scheme`, the same at every resolution): nothing is tuned to the data.
+states (docs/theory.md section 10), and scores them with `benchmarks.errors`. The scheme's
+parameters are fixed per case (`scheme`, the same at every resolution): nothing is tuned to
+the data.
 
 Cases (names as `python -m benchmarks.validation CASE` takes them):
 
@@ -23,7 +24,7 @@ Cases (names as `python -m benchmarks.validation CASE` takes them):
 - ``hydrostatic``: still water H = 1 m in a 2H tank for 10 s; probes on the floor and on
   both side walls against rho0 g (H - y);
 - ``taylor-green``: 2D vortex at Re = 100: decay rate of the amplitude U(t) = sqrt(4 E/M)
-  (E the kinetic energy, M the mass; FORMULAS.md 9: E/M = U^2/4 exp(2bt)) against
+  (E the kinetic energy, M the mass; docs/theory.md section 9: E/M = U^2/4 exp(2bt)) against
   b = -8 pi^2 nu / L^2, and the amplitude itself against U exp(bt);
 - ``water-entry``: half-buoyant cylinder (rho 500, D = 0.11 m, 2.955 m/s) against Greenhow &
   Lin's penetration depth Y = (y0 - y)/D against T = t sqrt(g/D).

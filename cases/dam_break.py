@@ -4,7 +4,7 @@ Geometry (SI units, y vertical, z the second horizontal axis in 3D): the column
 [0, a] x [0, H] (x [0, depth_z]) fills the corner of the open-top tank [0, L] x [0, tank_height]
 (x [0, depth_z]), flush against its left face and floor (`Scene.add_tank` puts the wall
 particles just outside the faces). It starts at rest with the density of still water
-(FORMULAS.md 3), in hydrostatic equilibrium but for the missing dam on its right.
+(docs/theory.md section 3), in hydrostatic equilibrium but for the missing dam on its right.
 
 Defaults: the geometry of Koshizuka & Oka (1996), a = 0.146 m, H = 2a, L = 4a, which is
 Martin & Moyce's (1952) n^2 = H/a = 2 column; tank_height = 3H leaves room for the run-up

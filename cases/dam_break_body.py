@@ -8,9 +8,9 @@ downstream of the column, its centre at x = body_position_x. The default box, a/
 tumbled against the floor and crushed a fluid particle out of the density band at 0.28 s.
 
 The box does not touch the floor: the repulsive boundary law holds it off (Monaghan 2005,
-FORMULAS.md 6.2). It starts at the gap above the floor's particle row where that law carries
-its weight, so it rests there instead of being thrown up at the start (placed one dx above
-the row, a box left the floor at 1.2 m/s); at the defaults the gap is 2.2 dx. With
+docs/theory.md section 6.2). It starts at the gap above the floor's particle row where that
+law carries its weight, so it rests there instead of being thrown up at the start (placed one
+dx above the row, a box left the floor at 1.2 m/s); at the defaults the gap is 2.2 dx. With
 density 800 kg/m^3 the box floats once the water around it is 0.8 of its height deep, so
 the wave lifts it as well as pushing it.
 """
@@ -83,7 +83,8 @@ def features(p: dict, dim: int) -> dict[str, float]:
 
 
 def monaghan_phi(q: np.ndarray) -> np.ndarray:
-    """Phi(q) of the Monaghan (2005) boundary law (FORMULAS.md 6.2), zero outside 0 < q < 2."""
+    """Phi(q) of the Monaghan (2005) boundary law (docs/theory.md section 6.2), zero outside
+    0 < q < 2."""
     q = np.asarray(q, dtype=float)
     near = np.where(q <= 1.0, 2.0 * q * (1.0 - 0.75 * q), 0.5 * (2.0 - q) ** 2)
     phi = np.where(q <= 2.0 / 3.0, 2.0 / 3.0, near)
@@ -101,7 +102,8 @@ def resting_gap(scene: Scene, size: tuple[float, ...], density: float) -> float:
     resting on it.
 
     The box rests where the floor's repulsion on its particles within 2h carries its
-    weight (Monaghan 2005; FORMULAS.md 6.2; the hat weights chi of a flat floor sum to one):
+    weight (Monaghan 2005; docs/theory.md section 6.2; the hat weights chi of a flat floor sum
+    to one):
         sum_a m_a m_k / (m_a + m_k) Gamma(y_a) = M |g|,
         Gamma(y) = 0.02 c0^2 / y Phi(y / h),
     with m_k = rho0 dx^d a wall particle's mass and m_a = M / n_a a body particle's.

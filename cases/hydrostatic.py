@@ -1,8 +1,8 @@
 """hydrostatic: still water in a tank, which should stay still.
 
 Water of depth H at rest in an open-top tank of width W (x) and wall height 1.5 H, started
-with the density of still water (FORMULAS.md 3), so its pressure is p = rho0 g (H - y) from
-the first step. The validation target (Adami et al. 2012, section 6; PySPH's
+with the density of still water (docs/theory.md section 3), so its pressure is
+p = rho0 g (H - y) from the first step. The validation target (Adami et al. 2012, section 6; PySPH's
 hydrostatic_tank.py): the pressure stays linear in depth and the water at rest.
 
 Defaults: H = 0.5 m, W = 2H, 3D tank W along z as well (a square pool), dx = H/25 (the

@@ -1,6 +1,6 @@
 """taylor-green: the periodic decaying vortex (Taylor & Green 1937), no walls, no gravity.
 
-2D (FORMULAS.md 9): the periodic square [0, L]^2 with
+2D (docs/theory.md section 9): the periodic square [0, L]^2 with
     u = -U cos(2 pi x/L) sin(2 pi y/L),   v = U sin(2 pi x/L) cos(2 pi y/L),
 which decays as U exp(-8 pi^2 nu t / L^2) with nu = U L / Re.
 3D: the classic initial field on the periodic cube [0, 2 pi L]^3 (wavenumber 1/L, the

@@ -5,7 +5,7 @@ al. 2018; /work/shared/data water_entry_cylinder_rho500_*): D = 0.11 m, body den
 500 kg/m^3, entry speed V0 = 2.955 m/s, water 0.3 m deep in a tank 1.0 m wide. The ball
 starts touching the free surface (its lowest point at y = water_depth, the top of the fluid
 box, half a spacing above the top fluid row), centred in x (and z), moving down at V0. The
-water is at rest with the density of still water (FORMULAS.md 3). The data's scales:
+water is at rest with the density of still water (docs/theory.md section 3). The data's scales:
 T = t sqrt(g/D), Y = penetration of the centre / D.
 
 Defaults: tank_height = water_depth + 2D (0.52 m; room for the splash); 3D tank 0.5 m along

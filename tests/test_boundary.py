@@ -1,4 +1,5 @@
-"""The Monaghan (2005) repulsive boundary law (FORMULAS.md 6.2) and its flat-wall behaviour."""
+"""The Monaghan (2005) repulsive boundary law (docs/theory.md section 6.2) and its flat-wall
+behaviour."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ RHO0 = 1000.0
 
 
 def phi_formula(q: float) -> float:
-    """Phi(q) as printed in FORMULAS.md 6.2."""
+    """Phi(q) as printed in docs/theory.md section 6.2."""
     if 0.0 < q <= 2.0 / 3.0:
         return 2.0 / 3.0
     if 2.0 / 3.0 < q <= 1.0:

@@ -61,7 +61,8 @@ def test_column_height_ignores_a_lone_drop_above_the_surface():
 
 
 def test_kinetic_energy_of_the_taylor_green_vortex():
-    """E = rho0 L^2 U^2 / 4 per metre of depth (FORMULAS.md 9), to the lattice's accuracy."""
+    """E = rho0 L^2 U^2 / 4 per metre of depth (docs/theory.md section 9), to the lattice's
+    accuracy."""
     scene = cases.get("taylor-green", dim=2)
     particles, _ = build_particles(scene, scene.resolve())
     assert kinetic_energy(particles) == pytest.approx(1000 * 1.0 * 1.0 / 4, rel=1e-9)

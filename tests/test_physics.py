@@ -69,7 +69,7 @@ def test_light_ball_comes_back_up_and_floats():
 
 def test_taylor_green_decay_rate_within_10_percent():
     """50 x 50, Re = 100: the decay rate of max|u| fitted over 0.1 <= t <= 1 s is within 10%
-    of the analytic 8 pi^2 / Re (FORMULAS.md 9)."""
+    of the analytic 8 pi^2 / Re (docs/theory.md section 9)."""
     scene = cases.get("taylor-green", dim=2)
     sim = twinsph.Simulation(scene, backend="reference")
     times, speeds = [], []

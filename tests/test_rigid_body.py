@@ -1,4 +1,5 @@
-"""Rigid-body dynamics alone (no fluid, no walls, no gravity): free rotation (FORMULAS.md 12)."""
+"""Rigid-body dynamics alone (no fluid, no walls, no gravity): free rotation (docs/theory.md
+section 12)."""
 
 from __future__ import annotations
 

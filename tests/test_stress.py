@@ -20,7 +20,7 @@ from twinsph.geometry import build_particles
 
 
 def test_internal_energy_is_the_integral_of_p_over_rho_squared():
-    """de/drho = p / rho^2 (FORMULAS.md 2), checked by central differences."""
+    """de/drho = p / rho^2 (docs/theory.md section 2), checked by central differences."""
     for gamma, pb in ((7.0, 0.0), (1.0, 500.0)):
         params = twinsph.Scene(2, 0.01, c0=20.0, gamma=gamma, p_background=pb).resolve()
         rho = np.array([990.0, 1000.0, 1013.0])

@@ -20,8 +20,8 @@ from .scene import Parameters
 
 
 def kernel_values(params: Parameters, r: np.ndarray) -> np.ndarray:
-    """W(r, h) [1/m^d] of the scene's kernel, vectorised (FORMULAS.md 1; the same functions
-    as the backends' kernels, checked against the reference's in the tests)."""
+    """W(r, h) [1/m^d] of the scene's kernel, vectorised (docs/theory.md section 1; the same
+    functions as the backends' kernels, checked against the reference's in the tests)."""
     h, q = params.h, np.asarray(r) / params.h
     if params.kernel == "wendland":
         alpha_d = 7.0 / (4.0 * np.pi * h**2) if params.dim == 2 else 21.0 / (16.0 * np.pi * h**3)

@@ -20,7 +20,7 @@ Spacing choices (SI units):
   surface); surface particles at spacing <= dx (circle: 2 pi r / ceil(2 pi r / dx); sphere: a
   Fibonacci lattice of ceil(4 pi r^2 / dx^2) points; rectangle and box: a lattice per face as
   for walls). Each carries M / n_k of the body's mass M; M and the moments of inertia come
-  from the solid shape (FORMULAS.md section 12), not from the particles.
+  from the solid shape (docs/theory.md section 12), not from the particles.
 """
 
 from __future__ import annotations
@@ -159,7 +159,8 @@ def body_surface(shape: str, size: tuple[float, ...], dx: float) -> Surface:
 
 
 def principal_inertia(shape: str, size: tuple[float, ...], mass: float) -> np.ndarray:
-    """Principal moments (Ixx, Iyy, Izz) of the solid shape about its centre (FORMULAS.md 12)."""
+    """Principal moments (Ixx, Iyy, Izz) of the solid shape about its centre (docs/theory.md
+    section 12)."""
     if shape == "circle":
         return np.array([0.0, 0.0, 0.5 * mass * size[0] ** 2])
     if shape == "sphere":
@@ -181,13 +182,14 @@ def near_body(x: np.ndarray, spec, gap: float) -> np.ndarray:
 
 
 def hydrostatic_density(params: Parameters, depth: np.ndarray) -> np.ndarray:
-    """rho = rho0 [1 + rho0 |g| depth / B]^(1/gamma): inverse Tait EOS (FORMULAS.md 3)."""
+    """rho = rho0 [1 + rho0 |g| depth / B]^(1/gamma): the inverse Tait equation of state
+    (docs/theory.md section 3)."""
     g = float(np.linalg.norm(params.gravity))
     return params.rho0 * (1.0 + params.rho0 * g * depth / params.B) ** (1.0 / params.gamma)
 
 
 def tait_pressure(params: Parameters, rho: np.ndarray) -> np.ndarray:
-    """p = B [(rho/rho0)^gamma - 1] + p_background (FORMULAS.md 2)."""
+    """p = B [(rho/rho0)^gamma - 1] + p_background (docs/theory.md section 2)."""
     return params.B * ((rho / params.rho0) ** params.gamma - 1.0) + params.p_background
 
 

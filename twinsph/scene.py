@@ -279,7 +279,7 @@ class Scene:
         """Fill the box [lo, hi] with fluid particles on a lattice of spacing dx.
 
         Particles sit at lo + (i + 1/2) dx. `hydrostatic=True` starts them with the density
-        of still water below the box's top (FORMULAS.md section 3), so the column starts in
+        of still water below the box's top (docs/theory.md section 3), so the column starts in
         equilibrium under gravity.
         """
         lo_v, hi_v = _box("fluid_box", lo, hi, self.dim)
@@ -518,7 +518,7 @@ class Parameters:
 
     @property
     def B(self) -> float:
-        """Tait stiffness B = c0^2 rho0 / gamma (FORMULAS.md section 2)."""
+        """Tait stiffness B = c0^2 rho0 / gamma (docs/theory.md section 2)."""
         return self.c0**2 * self.rho0 / self.gamma
 
     @property

@@ -30,7 +30,7 @@ ax_a.legend(fontsize=7, loc="upper right")
 fig.colorbar(shown, ax=ax_a, shrink=0.8, extend="max")
 
 # Taylor-Green, Re = 100 (nu = 0.01 m^2/s) at 20 x 20: laminar viscosity, then artificial
-# viscosity with the same equivalent nu = alpha h c0 / 8 (2D; FORMULAS.md 4)
+# viscosity with the same equivalent nu = alpha h c0 / 8 (2D; docs/theory.md section 4)
 T_END, DX = 1.0, 1.0 / 20
 info = cases.info("taylor-green")
 nu = info.scheme["nu"]
