@@ -8,7 +8,7 @@ most 8 files). This unpacks it: every JSON goes to benchmarks/results/ named
 stripped, the statistics kept), the speed-up figures to docs/figures/, and
 docs/figures/scaling.png is redrawn from the newest scaling JSON of each backend and
 dimension in benchmarks/results/ (the reference's from this machine, the GPU's from the
-run). The floor table with the achieved fractions is printed, for benchmarks/NOTES.md.
+run). The floor table with the achieved fractions is printed, for docs/steps/11-speed.md.
 """
 
 from __future__ import annotations

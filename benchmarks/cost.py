@@ -4,7 +4,7 @@ steps ~ t_end / dt with the acoustic limit of the Monaghan & Kos (1999) step,
 dt ~ 0.9 CFL h / c0 (measured 0.95 CFL h / c0 in the 2D dam break on the reference; the
 sound speed grows with density and the viscous term adds to c0), the viscous limit
 0.125 h^2 / nu where a laminar nu is set, and twice the evaluations per step for the
-predictor-corrector. Seconds per step, measured (benchmarks/NOTES.md and
+predictor-corrector. Seconds per step, measured (docs/steps/11-speed.md and
 benchmarks/results/): reference ~1,700 ns per particle-step on one core of the dev
 machine; GPU (H100) 1.3 ns float32 and 2.3 ns float64 at 1e6 particles, with a floor of
 ~0.3 ms per step for small scenes (the host issuing the launches). Gauge samples copy the

@@ -10,7 +10,8 @@ most that). Both run the same steps from the same scene and must end with identi
 positions; the record says whether they did. Each figure is the median over repeated blocks
 of steps, after warm-up steps (Numba compiled and cached before); the fastest block is kept
 beside it (min_ns_per_particle_step), the steadier figure on a shared machine whose memory
-speed drifts from minute to minute (benchmarks/NOTES.md, session 11). Writes a JSON record with
+speed drifts from minute to minute (docs/decisions.md, *The dev machine drifts*). Writes a
+JSON record with
 the CPU, its cores, the date, the command and the commit (benchmarks/record.py; --out a
 file or a folder, benchmarks/results/ by default).
 Target (issue 6): on n cores, less than 610/n ns per particle-step.

@@ -63,7 +63,7 @@ def measure(dim: int, integrator: str, precision: str, min_time: float,
     (the table skin keeps the table for fewer steps where the flow is fast; from t = 0 the
     still column would flatter it). `delta_lagged`: the density diffusion from rho^{n-1},
     without which the float32 one-pass 2D dam break stops near t = 0.07 s (the leapfrog's
-    computational mode, benchmarks/NOTES.md)."""
+    computational mode; docs/decisions.md, *The one-pass float32 fault and delta_lagged*)."""
     sim = build(scene_for(dim, integrator, boundary, cells_per_support, table_skin,
                           delta_lagged), "gpu", precision)
     if developed > 0:

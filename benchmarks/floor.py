@@ -17,7 +17,7 @@ For one velocity-Verlet step (one force evaluation) of the 2D and the 3D dam bre
   bandwidth, FLOP / FMA rate), and with --measured (benchmarks/scaling.py GPU JSONs, the
   row of the same N; speedup.py JSONs too) each stage's achieved fraction floor / measured.
 
-Prints markdown tables (for benchmarks/NOTES.md) and writes
+Prints markdown tables (for docs/steps/11-speed.md) and writes
 benchmarks/results/floor-<machine>.json.
 """
 

@@ -70,7 +70,7 @@ def main(argv=None) -> int:
     run_pysph(args.pysph_python, 10, workdir)  # compiles the example's kernels
     # PySPH's runs and the reference's timings taken in turn, round after round, and the
     # ratio taken within each round: a machine whose speed drifts from minute to minute
-    # (benchmarks/NOTES.md, session 11) then moves both sides of a ratio alike
+    # (docs/decisions.md, *The dev machine drifts*) then moves both sides of a ratio alike
     integrators = ("verlet-dualsphysics", "verlet")
     runs, timings = [], {integrator: [] for integrator in integrators}
     for _ in range(args.runs):

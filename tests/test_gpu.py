@@ -540,7 +540,8 @@ def test_scratch_gather_gives_the_bits_of_the_double_buffered_gather(monkeypatch
 
 def test_float32_one_pass_dam_break_runs_through_with_the_lagged_diffusion():
     """The float32 one-pass dam break at a/50 stopped at step 2760 (particle 398 out of the
-    density band: the odd-even mode the diffusion feeds, benchmarks/NOTES.md); with the
+    density band: the odd-even mode the diffusion feeds, docs/decisions.md, *The one-pass
+    float32 fault and delta_lagged*); with the
     diffusion from rho^{n-1} it reaches the sweep's end time, 0.32 s."""
     scene = cases.get("dam-break", 2, dx=0.146 / 50, integrator="verlet-dualsphysics",
                       delta_lagged=True)

@@ -130,7 +130,7 @@ def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostat
     """The test above with dynamic boundary particles (boundary='dbc', Crespo et al. 2007)
     and the diffusion less its hydrostatic part: walls that carry pressure and fill the
     kernel hold the tank still, under either Verlet (measured: layers within 1.15%, largest
-    speed 0.0070 sqrt(gH) with both; benchmarks/NOTES.md)."""
+    speed 0.0070 sqrt(gH) with both; docs/decisions.md, *Dynamic boundary particles*)."""
     errors, lost, speed = _hydrostatic_tank_at_2s(boundary="dbc", delta_method="fourtakas",
                                                   integrator=integrator)
     assert lost == 0

@@ -181,7 +181,8 @@ def _odd_even_amplitudes(delta_lagged: bool, steps: int = 39) -> np.ndarray:
 def test_lagged_diffusion_damps_the_odd_even_mode_that_the_diffusion_feeds():
     """The density diffusion is a damping term: in v^{n+1} = v^{n-1} + 2 dt F^n it makes the
     alternation between odd and even steps grow from one Euler step to the next (the
-    float32 one-pass dam break stopped on it, benchmarks/NOTES.md); taken from rho^{n-1}
+    float32 one-pass dam break stopped on it, docs/decisions.md, *The one-pass float32 fault
+    and delta_lagged*); taken from rho^{n-1}
     (delta_lagged) it makes it decay."""
     fed = _odd_even_amplitudes(False)
     damped = _odd_even_amplitudes(True)

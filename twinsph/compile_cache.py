@@ -3,8 +3,9 @@
 Numba checks a cached function against its own source file only. The stages inline helpers
 from other files (`neighbour_cells` of reference/table.py into the force walk of
 reference/force.py, the kernels, the pair terms), so after an edit to a helper alone a
-cached caller would go on running the helper as it was compiled before, silently (found in
-benchmarks/NOTES.md, session 12: a walk that had lost a third of its neighbours). Here the
+cached caller would go on running the helper as it was compiled before, silently
+(docs/decisions.md, *The Numba cache and inlined helpers*: a walk that had lost a third of
+its neighbours). Here the
 cache lives in a folder named by a digest of every Python source the stages are compiled
 from: any edit to any of them starts from a fresh folder, and going back to an earlier
 version finds its folder again. The few most recently used folders are kept.

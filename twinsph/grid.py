@@ -25,7 +25,7 @@ import numpy as np
 #: The largest cells_per_support the tables take (a 7^d stencil).
 MAX_CELLS_PER_SUPPORT = 3
 #: The largest table skin [h]. Wider cells test more candidates than the rebuilds they save
-#: are worth (benchmarks/NOTES.md, session 13), and `stencil_reach` needs support / edge
+#: are worth (docs/decisions.md, *The table skin*), and `stencil_reach` needs support / edge
 #: above n - 1.
 MAX_TABLE_SKIN = 0.3
 
@@ -81,7 +81,7 @@ def stencil_reach(support, cell_size0):
     between n - 1/2 and n; a skin up to MAX_TABLE_SKIN keeps it above n - 1 (2.28 at n = 3
     on a periodic axis of 7 cells), so rounding up gives n. Derived, not stored: a
     seventh member of `Grid` slowed the reference's 2D force pass by 9-13%
-    (benchmarks/NOTES.md, session 11)."""
+    (docs/decisions.md, *Cells smaller than the support on the CPU*)."""
     return int(math.ceil(support / cell_size0 - 1e-9))
 
 

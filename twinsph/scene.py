@@ -52,7 +52,8 @@ PARAMETER_DOCS: dict[str, str] = {
     "1], as in Fourtakas et al. 2019, so that water at rest does not diffuse)",
     "delta_lagged": "'verlet-dualsphysics' only: the delta-SPH diffusion of the density rate "
     "from the previous step's densities rho^{n-1} instead of rho^n, so that it damps the "
-    "three-level step's odd-even mode instead of feeding it (benchmarks/NOTES.md); default False "
+    "three-level step's odd-even mode instead of feeding it (docs/decisions.md, *The one-pass "
+    "float32 fault and delta_lagged*); default False "
     "(DualSPHysics's form)",
     "integrator": "'verlet' (kick-drift-kick, default), 'predictor-corrector' (SPHysics) or "
     "'verlet-dualsphysics' (the three-level Verlet of DualSPHysics, v^{n+1} = v^{n-1} + 2 dt "
