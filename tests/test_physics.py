@@ -69,7 +69,7 @@ def test_light_ball_comes_back_up_and_floats():
 
 def test_taylor_green_decay_rate_within_10_percent():
     """50 x 50, Re = 100: the decay rate of max|u| fitted over 0.1 <= t <= 1 s is within 10%
-    of the analytic 8 pi^2 / Re (FORMULAS.md 9)."""
+    of the analytic 8 pi^2 / Re (docs/theory.md section 9)."""
     scene = cases.get("taylor-green", dim=2)
     sim = twinsph.Simulation(scene, backend="reference")
     times, speeds = [], []
@@ -130,7 +130,7 @@ def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostat
     """The test above with dynamic boundary particles (boundary='dbc', Crespo et al. 2007)
     and the diffusion less its hydrostatic part: walls that carry pressure and fill the
     kernel hold the tank still, under either Verlet (measured: layers within 1.15%, largest
-    speed 0.0070 sqrt(gH) with both; benchmarks/NOTES.md)."""
+    speed 0.0070 sqrt(gH) with both; docs/decisions.md, *Dynamic boundary particles*)."""
     errors, lost, speed = _hydrostatic_tank_at_2s(boundary="dbc", delta_method="fourtakas",
                                                   integrator=integrator)
     assert lost == 0

@@ -25,7 +25,7 @@ import numpy as np
 #: The largest cells_per_support the tables take (a 7^d stencil).
 MAX_CELLS_PER_SUPPORT = 3
 #: The largest table skin [h]: wider cells test more candidates than the rebuilds they save
-#: are worth (the decisions record, "table skin").
+#: are worth (docs/decisions.md, *The table skin*).
 MAX_TABLE_SKIN = 0.3
 
 

@@ -52,7 +52,8 @@ PARAMETER_DOCS: dict[str, str] = {
     "1], as in Fourtakas et al. 2019, so that water at rest does not diffuse)",
     "delta_lagged": "'verlet-dualsphysics' only: the delta-SPH diffusion of the density rate "
     "from the previous step's densities rho^{n-1} instead of rho^n, so that it damps the "
-    "three-level step's odd-even mode instead of feeding it (benchmarks/NOTES.md); default False "
+    "three-level step's odd-even mode instead of feeding it (docs/decisions.md, *The one-pass "
+    "float32 fault and delta_lagged*); default False "
     "(DualSPHysics's form)",
     "integrator": "'verlet' (kick-drift-kick, default), 'predictor-corrector' (SPHysics) or "
     "'verlet-dualsphysics' (the three-level Verlet of DualSPHysics, v^{n+1} = v^{n-1} + 2 dt "
@@ -279,7 +280,7 @@ class Scene:
         """Fill the box [lo, hi] with fluid particles on a lattice of spacing dx.
 
         Particles sit at lo + (i + 1/2) dx. `hydrostatic=True` starts them with the density
-        of still water below the box's top (FORMULAS.md section 3), so the column starts in
+        of still water below the box's top (docs/theory.md section 3), so the column starts in
         equilibrium under gravity.
         """
         lo_v, hi_v = _box("fluid_box", lo, hi, self.dim)
@@ -518,7 +519,7 @@ class Parameters:
 
     @property
     def B(self) -> float:
-        """Tait stiffness B = c0^2 rho0 / gamma (FORMULAS.md section 2)."""
+        """Tait stiffness B = c0^2 rho0 / gamma (docs/theory.md section 2)."""
         return self.c0**2 * self.rho0 / self.gamma
 
     @property
