@@ -50,7 +50,7 @@ class ParallelBackend(ReferenceBackend):
     Every `reorder_interval` table builds the particles are re-stored in the order of their
     cells (ties by original index), so that the neighbours a thread reads lie near each
     other in memory: once a flow has mixed the particles, the passes read memory at random
-    and slow down several times (the decisions record, "cell order on the CPU"). The lists
+    and slow down several times (docs/decisions.md, *Reordering the particles by cell*). The lists
     are linked in ascending original index (cpu/loops.py `build_table_in_rank_order`), so
     every sum keeps the reference's order.
     Body particles keep their slots, so `move_body` sums them in the reference's order.
@@ -104,7 +104,7 @@ class ParallelBackend(ReferenceBackend):
         source = np.arange(kind.shape[0])  # new slot s takes the particle of slot source[s]
         source[movable] = movable[np.lexsort((self.rank[movable], cell))]
         for array in self._per_particle_arrays():
-            # np.take: 5x faster than array[source] on 25 arrays
+            # np.take: 3x faster than array[source] on 25 arrays
             array[...] = np.take(array, source, axis=0)
         self.rank = self.rank[source]
         self.slot_of[self.rank] = np.arange(kind.shape[0])

@@ -1,5 +1,5 @@
 // body.cu: move_body (reference/body.py), rigid bodies moved by the summed force and torque
-// of their particles (Monaghan, Kos & Issa 2003; FORMULAS.md 12):
+// of their particles (Monaghan, Kos & Issa 2003; docs/theory.md section 12):
 //   M dV/dt = sum_k m_k f_k + M g,     tau = sum_k m_k (r_k - R) x f_k
 //   2D: I dOmega/dt = tau_z;  3D: quaternion and Euler's equations, torque-free RK4 drift.
 // Kernels:

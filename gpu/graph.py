@@ -35,7 +35,7 @@ STEPS_PER_GRAPH = 2
 def graphs_enabled(n_particles: int) -> bool:
     """Graphs only where asked for (TWINSPH_CUDA_GRAPHS=1) and below GRAPH_MAX_PARTICLES.
 
-    Off by default: they gained 8-11% on an H100 (benchmarks/NOTES.md), and the version
+    Off by default: they gained 8-11% on an H100 (docs/decisions.md, *CUDA graphs*), and the version
     measured there read a stale clock and dt after eager steps (fixed in `launch`)."""
     return os.environ.get("TWINSPH_CUDA_GRAPHS", "0") == "1" and n_particles < GRAPH_MAX_PARTICLES
 

@@ -8,8 +8,8 @@ its terms in the reference's order), a gather of the state into that order (the 
 are sorted: each one names its particle, and sorted_index says where that particle is
 stored), and each cell's [start, end) in the sorted arrays. The cell of a sorted row is not
 stored: each kernel recomputes it from the position (sph.cuh cell_of). The cells are sorted
-in row-major order (a Z-order of the cells was 2-5% slower in 3D: the decisions record,
-"cell order on the GPU").
+in row-major order (a Z-order of the cells was 2-5% slower in 3D: docs/decisions.md,
+*The Z-order cell order*).
 """
 
 from __future__ import annotations

@@ -82,7 +82,8 @@ class ReferenceBackend:
         self.lost = 0
         self.fault = (NO_FAULT, -1)
         # original index of the particle in each storage slot: the identity here, always
-        # (reference/parallel.py reorders the particles by cell); faults name this index
+        # (the multi-core backend, cpu/backend.py, reorders the particles by cell); faults
+        # name this index
         self.rank = np.arange(n, dtype=np.int64)
 
     # ------------------------------------------------------------------ stages

@@ -97,13 +97,15 @@ def density_sums(a, state, table, phys, rates, scratch):
     count = 0
     for k in range(x.shape[1]):
         gradient[k] = 0.0
-    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    head, next_in_cell, cells = table.head, table.next_in_cell, scratch.cells
+    periodic, box_length = grid.periodic, grid.box_length
+    n_near = neighbour_cells(table.cell_of[a], grid, cells)
     for c in range(n_near):
-        b = table.head[scratch.cells[c]]
+        b = head[cells[c]]
         while b >= 0:
             fluid_b = kind[b] == FLUID
             if b != a and (fluid_b or (kind[b] == WALL and phys.dbc)):
-                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                r2 = pair_vector(x, a, b, periodic, box_length, rab)
                 if r2 < support2 and not fluid_b:
                     # a dynamic boundary particle: in the continuity sum as a particle at
                     # rest, with no diffusion (not a fluid neighbour)
@@ -124,7 +126,7 @@ def density_sums(a, state, table, phys, rates, scratch):
                         if phys.use_delta:
                             rate = density_diffusion(rate, f, m[b] / rho[b], rho[a], rho[b],
                                                      rab, phys)
-            b = table.next_in_cell[b]
+            b = next_in_cell[b]
     rates.n_fluid_neighbours[a] = count
     if phys.use_shifting:
         for k in range(x.shape[1]):
@@ -145,17 +147,19 @@ def wall_density_rate(a, state, table, phys, scratch):
     rab = scratch.rab
     support2 = phys.support * phys.support
     rate = 0.0
-    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    head, next_in_cell, cells = table.head, table.next_in_cell, scratch.cells
+    periodic, box_length = grid.periodic, grid.box_length
+    n_near = neighbour_cells(table.cell_of[a], grid, cells)
     for c in range(n_near):
-        b = table.head[scratch.cells[c]]
+        b = head[cells[c]]
         while b >= 0:
             if kind[b] == FLUID:
-                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                r2 = pair_vector(x, a, b, periodic, box_length, rab)
                 if r2 < support2:
                     f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
                                         phys.grad_norm)
                     rate = continuity(rate, difference_dot(v, a, b, rab), f, m[b])
-            b = table.next_in_cell[b]
+            b = next_in_cell[b]
     return rate
 
 

@@ -120,17 +120,19 @@ def fluid_force_sums(a, state, frames, table, phys, rates, scratch):
     diffused = state.rho_previous if phys.delta_lagged else rho  # what delta-SPH diffuses
     grid = table.grid
     rab = scratch.rab
-    acc = rates.acc
+    acc, visc_max = rates.acc, rates.visc_max
     support2 = phys.support * phys.support
     pa_rho2 = p[a] / (rho[a] * rho[a])
     rate = 0.0
     count = 0
-    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    head, next_in_cell, cells = table.head, table.next_in_cell, scratch.cells
+    periodic, box_length = grid.periodic, grid.box_length
+    n_near = neighbour_cells(table.cell_of[a], grid, cells)
     for c in range(n_near):
-        b = table.head[scratch.cells[c]]
+        b = head[cells[c]]
         while b >= 0:
             if b != a:
-                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                r2 = pair_vector(x, a, b, periodic, box_length, rab)
                 kb = kind[b]
                 if r2 >= support2:
                     pass
@@ -146,8 +148,8 @@ def fluid_force_sums(a, state, frames, table, phys, rates, scratch):
                                 rate = density_diffusion(rate, f, m[b] / rho[b], diffused[a],
                                                          diffused[b], rab, phys)
                     mu = viscous_speed(vdotr, r2, phys)
-                    if abs(mu) > rates.visc_max[a]:
-                        rates.visc_max[a] = abs(mu)
+                    if abs(mu) > visc_max[a]:
+                        visc_max[a] = abs(mu)
                     pi_ab = 0.0
                     if phys.use_artificial_viscosity:
                         pi_ab = artificial_viscosity(vdotr, mu, rho[a], rho[b], phys)
@@ -156,7 +158,7 @@ def fluid_force_sums(a, state, frames, table, phys, rates, scratch):
                         laminar_viscosity(acc, v, a, b, m[b], rho[a], rho[b], f, r2, phys)
                 elif (kb == WALL and phys.use_walls) or (kb == BODY and phys.use_bodies):
                     boundary_repulsion(acc, a, b, m, rab, frames, phys)
-            b = table.next_in_cell[b]
+            b = next_in_cell[b]
     if phys.use_gravity:
         for k in range(x.shape[1]):
             acc[a, k] += phys.gravity[k]
@@ -174,21 +176,23 @@ def body_force_sums(a, state, frames, table, phys, rates, scratch):
     grid = table.grid
     rab, rba = scratch.rab, scratch.rba
     support2 = phys.support * phys.support
-    n_near = neighbour_cells(table.cell_of[a], grid, scratch.cells)
+    head, next_in_cell, cells = table.head, table.next_in_cell, scratch.cells
+    periodic, box_length = grid.periodic, grid.box_length
+    n_near = neighbour_cells(table.cell_of[a], grid, cells)
     for c in range(n_near):
-        b = table.head[scratch.cells[c]]
+        b = head[cells[c]]
         while b >= 0:
-            if b != a and pair_vector(x, a, b, grid.periodic, grid.box_length, rab) < support2:
+            if b != a and pair_vector(x, a, b, periodic, box_length, rab) < support2:
                 kb = kind[b]
                 if kb == FLUID:
-                    pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                    pair_vector(x, b, a, periodic, box_length, rba)
                     body_reaction(rates.acc, a, b, m, rba, frames, phys)
                 elif (kb == WALL and phys.use_walls) or (kb == BODY and body_id[b] != body_id[a]):
                     if kb == BODY:
-                        pair_vector(x, b, a, grid.periodic, grid.box_length, rba)
+                        pair_vector(x, b, a, periodic, box_length, rba)
                     body_contact(rates.contact_acc, a, b, m, rab, rba, kb == BODY, frames,
                                  phys)
-            b = table.next_in_cell[b]
+            b = next_in_cell[b]
 
 
 @njit(cache=True)

@@ -1,4 +1,4 @@
-"""Smoothing kernels W(r, h) = alpha_d w(q), q = r/h, support 2h (FORMULAS.md section 1).
+"""Smoothing kernels W(r, h) = alpha_d w(q), q = r/h, support 2h (docs/theory.md section 1).
 
 Kernel ids: `WENDLAND` = Wendland (1995) C2, `CUBIC` = cubic spline (Monaghan & Lattanzio
 1985). `kernel_w` returns W [1/m^d]; `kernel_dwdr` returns dW/dr [1/m^(d+1)], so that
@@ -61,8 +61,8 @@ def gradient_factor(kernel_id, r, inv_h, grad_norm):
     where the kernel is a polynomial: Wendland -5 (1 - q/2)^3, cubic -3 + 2.25 q (q < 1),
     -0.75 (2 - q)^2 / q (1 <= q < 2). So every pair pays one multiplication for q instead of
     the three divisions of kernel_dwdr(r/h)/r, which stood one after the other on the pair's
-    critical path (benchmarks/NOTES.md, session 10). f is finite at r = 0, where r_ab = 0:
-    a coincident pair adds no gradient."""
+    critical path (docs/decisions.md, *The kernel gradient without divisions*). f is finite
+    at r = 0, where r_ab = 0: a coincident pair adds no gradient."""
     q = r * inv_h
     if q >= 2.0:
         return 0.0

@@ -32,8 +32,8 @@ def pair_vector(x, a, b, periodic, box_length, out):
 
     Written axis by axis (d is 2 or 3) rather than as a loop over range(d): every candidate
     pair passes through here, and the loop over a trip count known only at run time cost a
-    tenth of the force walk (benchmarks/NOTES.md, session 10). The same sums in the same
-    order, so the same bits."""
+    tenth of the force walk (docs/decisions.md, *The pair vector axis by axis*). The same
+    sums in the same order, so the same bits."""
     d = axis_separation(x, a, b, 0, periodic, box_length)
     out[0] = d
     r2 = d * d

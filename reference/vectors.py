@@ -1,7 +1,8 @@
 """The two vector operations of every neighbour pair, written axis by axis (d is 2 or 3).
 
 A loop over range(d), whose trip count Numba knows only at run time, cost the force walk
-about a fifth of its time against these written-out forms (benchmarks/NOTES.md, session 10).
+about a fifth of its time against these written-out forms (docs/decisions.md, *The pair
+vector axis by axis*).
 Each adds its terms in the order the loop did, so the results are the same to the bit.
 """
 
