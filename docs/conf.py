@@ -32,6 +32,9 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    # MathJax 3.2.2 shipped in a package: copied into _static/mathjax/, so the pages typeset
+    # their equations with no network (sphinx.ext.mathjax alone loads it from a CDN)
+    "sphinx-mathjax-offline",
     "sphinx.ext.doctest",
     "sphinx_design",
     "matplotlib.sphinxext.plot_directive",
