@@ -39,6 +39,7 @@ extensions = [
     "sphinx_design",
     "matplotlib.sphinxext.plot_directive",
     "cudaobject",
+    "codelines",
     "casetable",
 ]
 
