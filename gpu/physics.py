@@ -8,10 +8,9 @@ numbers are the same to the last bit. Field order here must match sph.cuh.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from ..kernels import kernel_norm, kernel_w
 from ..scene import Parameters
 
 PHYSICS_SCALARS = (
@@ -33,30 +32,6 @@ def physics_dtype(real) -> np.dtype:
     fields = [(name, real) for name in PHYSICS_SCALARS]
     fields += [("gravity", real, 3), ("box_length", real, 3)]
     return np.dtype(fields)
-
-
-def kernel_norm(kernel: str, dim: int, h: float) -> float:
-    """alpha_d: 7/(4 pi h^2), 21/(16 pi h^3) (Wendland C2); 10/(7 pi h^2), 1/(pi h^3) (cubic)."""
-    if kernel == "wendland":
-        if dim == 2:
-            return 7.0 / (4.0 * math.pi * h * h)
-        return 21.0 / (16.0 * math.pi * h * h * h)
-    if dim == 2:
-        return 10.0 / (7.0 * math.pi * h * h)
-    return 1.0 / (math.pi * h * h * h)
-
-
-def kernel_w(kernel: str, q: float, alpha_d: float) -> float:
-    """W = alpha_d w(q) on the host (for W(dx)); the same expressions as sph.cuh."""
-    if q >= 2.0:
-        return 0.0
-    if kernel == "wendland":
-        s = 1.0 - 0.5 * q
-        return alpha_d * s * s * s * s * (2.0 * q + 1.0)
-    if q < 1.0:
-        return alpha_d * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    s = 2.0 - q
-    return alpha_d * 0.25 * s * s * s
 
 
 def pack_physics(params: Parameters, box_length: np.ndarray, real,

@@ -117,3 +117,23 @@ def test_gradient_factor_is_dwdr_over_r_and_finite_for_a_coincident_pair(kernel_
     at_zero = gradient_factor(kernel_id, 0.0, inv_h, grad_norm)
     limit = kernel_dwdr(kernel_id, 1e-9, alpha_d, h) / (1e-9 * h)
     assert np.isfinite(at_zero) and at_zero == pytest.approx(limit, rel=1e-8)
+
+
+@pytest.mark.parametrize("name", ["wendland", "cubic"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_reference_kernels_equal_the_numpy_kernels_to_the_bit(name, dim):
+    """twinsph/kernels.py, the host's and the checks' kernels, and the reference's Numba
+    kernels give the same bits at every q, inside the support and beyond it."""
+    from twinsph import kernels as host
+
+    kernel_id = {"wendland": WENDLAND, "cubic": CUBIC}[name]
+    h = 0.0137
+    alpha_d = kernel_norm(kernel_id, dim, h)
+    assert alpha_d == host.kernel_norm(name, dim, h)
+    q = np.random.default_rng(5).uniform(0.0, 2.5, 2000)
+    q[:3] = (0.0, 1.0, 2.0)
+    w = host.kernel_w(name, q, alpha_d)
+    dw = host.kernel_dwdr(name, q, alpha_d, h)
+    assert np.array_equal(w, [kernel_w(kernel_id, float(qi), alpha_d) for qi in q])
+    assert np.array_equal(dw, [kernel_dwdr(kernel_id, float(qi), alpha_d, h) for qi in q])
+    assert host.kernel_w(name, float(q[7]), alpha_d) == w[7]
