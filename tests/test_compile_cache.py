@@ -114,3 +114,26 @@ def test_an_edited_inlined_helper_reaches_its_cached_caller(tmp_path):
     assert width(1) == 3  # from the cache
     assert width(2) == 5  # the helper edited alone
     assert width(1) == 3  # back to the first version, its folder found again
+
+
+def test_the_scene_model_and_the_cases_import_without_numba_or_cupy():
+    """`import twinsph.scene, twinsph.cases` in a Python where Numba and CuPy cannot be
+    imported: a scene can be built and resolved on a machine with neither."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('numba', 'cupy'):\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import twinsph.scene, twinsph.cases\n"
+        "scene = twinsph.cases.get('dam-break', 2)\n"
+        "print(scene.resolve().dx)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=str(__import__("pathlib").Path(__file__).resolve().parent.parent))
+    assert done.returncode == 0, done.stderr
+    assert float(done.stdout) > 0

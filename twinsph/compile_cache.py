@@ -56,9 +56,13 @@ def compiled_sources() -> list[Path]:
 
 def use_source_keyed_cache(folders=None, root: Path | None = None) -> Path | None:
     """Point Numba's cache at root/<digest of the sources under folders> (by default
-    `compiled_sources()`); returns that folder (None where NUMBA_CACHE_DIR is set or no
-    folder can be written)."""
-    import numba
+    `compiled_sources()`); returns that folder (None where NUMBA_CACHE_DIR is set, no
+    folder can be written, or Numba is not installed: the scene model and the cases need
+    none)."""
+    try:
+        import numba
+    except ImportError:
+        return None
 
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
