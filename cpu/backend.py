@@ -175,6 +175,9 @@ class ParallelBackend(ReferenceBackend):
     def fluid_neighbour_counts(self) -> np.ndarray:
         return self.in_original_order(self.n_fluid_neighbours)
 
+    def find_surface(self) -> np.ndarray:
+        return self.in_original_order(super().find_surface())
+
     def derivatives(self) -> dict[str, np.ndarray]:
         return {k: self.in_original_order(v) for k, v in super().derivatives().items()}
 

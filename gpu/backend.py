@@ -50,6 +50,7 @@ def device_name() -> str:
 class GpuBackend:
     name = "gpu"
     read_interval = 50  # steps between host reads of the clock and the fault record
+    fault_time_step_calls = None  # set by `check` when it finds a fault
 
     def __init__(self, particles: Particles, bodies: Bodies, params: Parameters,
                  plan: StagePlan, domain, precision: str | None = None) -> None:
@@ -255,6 +256,12 @@ class GpuBackend:
             return
         body_module.move_body(self.kernels["body"], self.particles, self.rigid,
                               advect_module.PHASES[phase], self._scalar(dt))
+
+    def find_surface(self) -> np.ndarray:
+        """Free-surface flags (N,) int8, scene order (gpu/surface.py)."""
+        from .surface import find_surface
+
+        return find_surface(self)
 
     # ------------------------------------------------------------------ the driver's view
     def step_graph(self):

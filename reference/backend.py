@@ -23,6 +23,7 @@ from .density import compute_density_pressure, tait_pressures
 from .force import compute_force
 from .periodic import wrap_into_box
 from .physics import make_physics
+from .surface import surface_of_backend
 from .table import build_table, largest_displacement, make_grid, n_cells, table_pairs
 from .watch import drop_outside, first_fault
 
@@ -31,6 +32,7 @@ class ReferenceBackend:
     name = "reference"
     device = "CPU, one thread (Numba)"
     read_interval = 1  # the host owns the state: it can look at every step
+    fault_time_step_calls = None  # a fault is known in the step it happens in
     # the Numba functions of the per-particle stages; the multi-core backend (twinsph.cpu)
     # puts its loops over the same per-particle functions here
     density_stage = staticmethod(compute_density_pressure)
@@ -192,7 +194,16 @@ class ReferenceBackend:
         bd = self.bodies
         return BodyLoads(bd.force, bd.torque, bd.contact_force, bd.contact_torque)
 
+    def find_surface(self) -> np.ndarray:
+        """Free-surface flags (N,) int8 (Marrone et al. 2010; reference/surface.py), in the
+        order of the particles as stored (the multi-core backend puts them in scene order)."""
+        return surface_of_backend(self)
+
     # ------------------------------------------------------------------ the driver's view
+    def step_graph(self) -> None:
+        """No step graph on the CPU: the host runs every step."""
+        return None
+
     def clock(self, t: float) -> float:
         """The simulated-time handle the driver advances (a host float here)."""
         return float(t)

@@ -30,14 +30,17 @@ last fluid particle next to it, so the red line of a picture ends there.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
 from ..grid import make_grid, n_cells
 from ..particles import FLUID, LOST
+from .arrays import Table
 from .kernels import KERNEL_IDS, gradient_factor, kernel_norm
 from .periodic import pair_vector
-from .table import MAX_NEIGHBOUR_CELLS, build_table, neighbour_cells
+from .table import build_table, neighbour_cells, new_scratch
 
 LAMBDA_SURFACE = 0.2  # lambda <= this: surface without the scan (Marrone et al. 2010)
 LAMBDA_INTERIOR = 0.75  # lambda > this: interior without the scan
@@ -82,96 +85,125 @@ def adjugate_times(b, dim, g, out):
     out[2] = c02 * g[0] + c12 * g[1] + c22 * g[2]
 
 
+class SurfaceKernel(NamedTuple):
+    """The kernel the surface test weighs neighbours with, and the particles' volume."""
+
+    kernel_id: int
+    h: float  # [m]
+    alpha_d: float  # [1/m^d]
+    volume: float  # dx^d, every particle's [m^d]
+
+
 @njit(cache=True)
-def find_surface(x, kind, grid, head, next_in_cell, cell_of, kernel_id, h, alpha_d, volume,
-                 surface):
+def renormalisation_sums(a, x, table, kernel, b_matrix, gradient, scratch):
+    """Step 1 for particle a: B_a = sum_b V (-dW/dr / r) x_ab (x) x_ab into b_matrix and
+    sum_b V grad_a W_ab into gradient, over its neighbours of every kind."""
+    dim = x.shape[1]
+    grid, head, next_in_cell = table.grid, table.head, table.next_in_cell
+    rab, cells = scratch.rab, scratch.cells
+    support2 = grid.support * grid.support
+    inv_h = 1.0 / kernel.h
+    grad_norm = kernel.alpha_d / (kernel.h * kernel.h)  # as Physics.grad_norm
+    for k in range(dim):
+        gradient[k] = 0.0
+        for m in range(dim):
+            b_matrix[k, m] = 0.0
+    n_near = neighbour_cells(table.cell_of[a], grid, cells)
+    for c in range(n_near):
+        b = head[cells[c]]
+        while b >= 0:
+            if b != a:
+                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                if r2 < support2 and r2 > 0.0:
+                    f = gradient_factor(kernel.kernel_id, np.sqrt(r2), inv_h, grad_norm)
+                    for k in range(dim):
+                        gradient[k] += f * rab[k]  # grad_a W_ab = dW/dr x_ab / r
+                        for m in range(dim):
+                            b_matrix[k, m] -= f * rab[k] * rab[m]
+            b = next_in_cell[b]
+    for k in range(dim):
+        gradient[k] *= kernel.volume
+        for m in range(dim):
+            b_matrix[k, m] *= kernel.volume
+
+
+@njit(cache=True)
+def umbrella_is_covered(a, x, table, nu, h, scratch):
+    """Step 2 for particle a: whether a neighbour lies in the scan region about the unit
+    normal nu (within sqrt(2) h at less than pi/4 from nu, or within h of x_a + h nu)."""
+    dim = x.shape[1]
+    grid, head, next_in_cell = table.grid, table.head, table.next_in_cell
+    rab, cells = scratch.rab, scratch.cells
+    support2 = grid.support * grid.support
+    near2 = 2.0 * h * h  # (sqrt(2) h)^2
+    n_near = neighbour_cells(table.cell_of[a], grid, cells)
+    for c in range(n_near):
+        b = head[cells[c]]
+        while b >= 0:
+            if b != a:
+                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)  # x_a - x_b
+                if r2 < support2 and r2 > 0.0:
+                    if r2 < near2:
+                        # angle(x_b - x_a, n) < pi/4: sqrt(2) n . x_ba > |x_ba|
+                        along = 0.0
+                        for k in range(dim):
+                            along -= nu[k] * rab[k]
+                        if SQRT2 * along > np.sqrt(r2):
+                            return True
+                    else:
+                        # |x_b - x_T| < h, x_b - x_T = x_ba - h n
+                        d2 = 0.0
+                        for k in range(dim):
+                            d = -rab[k] - h * nu[k]
+                            d2 += d * d
+                        if d2 < h * h:
+                            return True
+            b = next_in_cell[b]
+    return False
+
+
+@njit(cache=True)
+def is_surface(a, x, table, kernel, b_matrix, gradient, nu, scratch):
+    """Whether fluid particle a is on the free surface (Marrone et al. 2010, the module)."""
+    dim = x.shape[1]
+    renormalisation_sums(a, x, table, kernel, b_matrix, gradient, scratch)
+    if not eigenvalues_above(b_matrix, dim, LAMBDA_SURFACE):
+        return True
+    if eigenvalues_above(b_matrix, dim, LAMBDA_INTERIOR):
+        return False
+    # step 2: n = nu / |nu|, nu = -adj(B) sum_b V_b grad_a W_ab; scan the umbrella
+    adjugate_times(b_matrix, dim, gradient, nu)
+    norm2 = 0.0
+    for k in range(dim):
+        nu[k] = -nu[k]
+        norm2 += nu[k] * nu[k]
+    if not norm2 > 0.0:
+        return False  # no open direction
+    norm = np.sqrt(norm2)
+    for k in range(dim):
+        nu[k] /= norm
+    return not umbrella_is_covered(a, x, table, nu, kernel.h, scratch)
+
+
+@njit(cache=True)
+def find_surface(x, kind, table, kernel, surface):
     """Free-surface flags of the fluid particles (Marrone et al. 2010, see the module).
 
-    Inputs: x (N, d) positions [m]; kind (N,); the table (grid, head, next_in_cell, cell_of)
-    of these positions; kernel_id, h [m], alpha_d [1/m^d]; volume, the particle volume dx^d
-    [m^d]. Output: surface (N,) int8, 1 on free-surface fluid particles, 0 elsewhere (walls,
-    bodies, lost particles and fluid outside the grid included).
+    Inputs: x (N, d) positions [m]; kind (N,); table (reference/arrays.py Table) of these
+    positions; kernel (SurfaceKernel). Output: surface (N,) int8, 1 on free-surface fluid
+    particles, 0 elsewhere (walls, bodies, lost particles and fluid outside the grid
+    included).
     """
     dim = x.shape[1]
-    cells = np.empty(MAX_NEIGHBOUR_CELLS, np.int64)
-    rab = np.empty(dim)
+    scratch = new_scratch(dim)
     b_matrix = np.empty((dim, dim))
     gradient = np.empty(dim)
     nu = np.empty(dim)
-    support2 = grid.support * grid.support
-    near2 = 2.0 * h * h  # (sqrt(2) h)^2
-    inv_h = 1.0 / h
-    grad_norm = alpha_d / (h * h)  # as Physics.grad_norm
-    periodic = grid.periodic
-    box_length = grid.box_length
     for a in range(x.shape[0]):
         surface[a] = 0
-        if kind[a] != FLUID or cell_of[a] < 0:
-            continue
-        # step 1: B_a = sum_b V_b (-dW/dr / r) x_ab (x) x_ab and sum_b V_b grad_a W_ab
-        for k in range(dim):
-            gradient[k] = 0.0
-            for m in range(dim):
-                b_matrix[k, m] = 0.0
-        n_near = neighbour_cells(cell_of[a], grid, cells)
-        for c in range(n_near):
-            b = head[cells[c]]
-            while b >= 0:
-                if b != a:
-                    r2 = pair_vector(x, a, b, periodic, box_length, rab)
-                    if r2 < support2 and r2 > 0.0:
-                        r = np.sqrt(r2)
-                        f = gradient_factor(kernel_id, r, inv_h, grad_norm)
-                        for k in range(dim):
-                            gradient[k] += f * rab[k]  # grad_a W_ab = dW/dr x_ab / r
-                            for m in range(dim):
-                                b_matrix[k, m] -= f * rab[k] * rab[m]
-                b = next_in_cell[b]
-        for k in range(dim):
-            gradient[k] *= volume
-            for m in range(dim):
-                b_matrix[k, m] *= volume
-        if not eigenvalues_above(b_matrix, dim, LAMBDA_SURFACE):
-            surface[a] = 1
-            continue
-        if eigenvalues_above(b_matrix, dim, LAMBDA_INTERIOR):
-            continue
-        # step 2: n = nu / |nu|, nu = -adj(B) sum_b V_b grad_a W_ab; scan the umbrella
-        adjugate_times(b_matrix, dim, gradient, nu)
-        norm2 = 0.0
-        for k in range(dim):
-            nu[k] = -nu[k]
-            norm2 += nu[k] * nu[k]
-        if not norm2 > 0.0:
-            continue  # no open direction
-        norm = np.sqrt(norm2)
-        for k in range(dim):
-            nu[k] /= norm
-        covered = False
-        for c in range(n_near):
-            b = head[cells[c]]
-            while b >= 0 and not covered:
-                if b != a:
-                    r2 = pair_vector(x, a, b, periodic, box_length, rab)  # rab = x_a - x_b
-                    if r2 < support2 and r2 > 0.0:
-                        if r2 < near2:
-                            # angle(x_b - x_a, n) < pi/4: sqrt(2) n . x_ba > |x_ba|
-                            along = 0.0
-                            for k in range(dim):
-                                along -= nu[k] * rab[k]
-                            covered = SQRT2 * along > np.sqrt(r2)
-                        else:
-                            # |x_b - x_T| < h, x_b - x_T = x_ba - h n
-                            d2 = 0.0
-                            for k in range(dim):
-                                d = -rab[k] - h * nu[k]
-                                d2 += d * d
-                            covered = d2 < h * h
-                b = next_in_cell[b]
-            if covered:
-                break
-        if not covered:
-            surface[a] = 1
+        if kind[a] == FLUID and table.cell_of[a] >= 0:
+            if is_surface(a, x, table, kernel, b_matrix, gradient, nu, scratch):
+                surface[a] = 1
 
 
 def particle_volume(params) -> float:
@@ -186,9 +218,9 @@ def surface_of_backend(backend) -> np.ndarray:
     params = backend.params
     pt = backend.particles
     surface = np.zeros(pt.n, np.int8)
-    find_surface(pt.x, pt.kind, backend.grid, backend.head, backend.next_in_cell,
-                 backend.cell_of, backend.phys.kernel_id, backend.phys.h, backend.phys.alpha_d,
-                 particle_volume(params), surface)
+    kernel = SurfaceKernel(backend.phys.kernel_id, backend.phys.h, backend.phys.alpha_d,
+                           particle_volume(params))
+    find_surface(pt.x, pt.kind, backend.table(), kernel, surface)
     return surface
 
 
@@ -220,7 +252,8 @@ def surface_of_positions(x, kind, dx: float, h: float, kernel: str, domain,
     build_table(x, kind, grid, head, next_in_cell, cell_of)
     kernel_id = KERNEL_IDS[kernel]
     surface = np.zeros(len(x), np.int8)
-    find_surface(x, kind, grid, head, next_in_cell, cell_of, kernel_id, float(h),
-                 kernel_norm(kernel_id, dim, float(h)), float(dx) ** dim, surface)
+    kernel = SurfaceKernel(kernel_id, float(h), kernel_norm(kernel_id, dim, float(h)),
+                           float(dx) ** dim)
+    find_surface(x, kind, Table(grid, head, next_in_cell, cell_of), kernel, surface)
     surface[kind == LOST] = 0
     return surface

@@ -692,3 +692,12 @@ def test_cuda_graph_replays_mixed_with_eager_steps_equal_eager_steps(monkeypatch
         assert np.array_equal(getattr(p1, field), getattr(p2, field)), field
     for field in ("center", "velocity", "angle"):
         assert np.array_equal(getattr(b1, field), getattr(b2, field)), field
+
+
+def test_gpu_backend_implements_the_whole_backend_interface():
+    from twinsph.interface import Backend
+
+    sim = Simulation(cases.get("dam-break", 2, dx=0.146 / 6), backend="gpu")
+    assert isinstance(sim.backend, Backend)
+    flags = sim.backend.find_surface()
+    assert flags.shape == (sim.backend.particles.n,) and flags.sum() > 0

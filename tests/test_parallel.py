@@ -158,3 +158,27 @@ def test_restart_of_a_reordered_run_ends_bit_identical(tmp_path):
     assert isinstance(second.backend, ParallelBackend)
     second.run(1.0, progress=False, max_steps=20)
     _assert_same_run(whole, second)
+
+
+def test_surface_flags_of_a_reordered_run_are_the_reference_flags_in_scene_order():
+    """find_surface through the backend interface: the parallel backend's flags come back in
+    scene order, equal to the reference's, after the particles were re-stored by cell."""
+    scene = cases.get("dam-break", dim=2, dx=0.146 / 8)
+    ref = twinsph.Simulation(scene, backend="reference")
+    par = twinsph.Simulation(scene, backend="parallel")
+    par.backend.reorder_interval = 3
+    for sim in (ref, par):
+        sim.run(1e9, progress=False, max_steps=10)
+    assert not np.array_equal(par.backend.rank, np.arange(par.backend.particles.n))
+    flags = ref.backend.find_surface()
+    assert flags.sum() > 0
+    assert np.array_equal(par.backend.find_surface(), flags)
+
+
+def test_every_cpu_backend_implements_the_whole_backend_interface():
+    from twinsph.interface import Backend
+
+    scene = cases.get("dam-break", dim=2, dx=0.146 / 6)
+    for backend in ("reference", "parallel"):
+        sim = twinsph.Simulation(scene, backend=backend)
+        assert isinstance(sim.backend, Backend), backend
