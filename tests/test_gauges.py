@@ -85,6 +85,6 @@ def test_force_on_a_body_held_still_in_still_water_is_its_buoyancy():
     lift = result.bodies["force"][late, 0, 1].mean()
     assert lift == pytest.approx(1000 * G * np.pi * (radius + dx) ** 2, rel=0.15)
     assert np.abs(result.bodies["center"] - (width / 2, 0.2)).max() == 0.0  # held still
-    assert result.gauges["height at x=0.2 [m]"][-1] == pytest.approx(depth, abs=dx)
-    probe = result.gauges["p(0.2, 0.1) [Pa]"][-1]
+    assert result.gauges["height_0 [m]"][-1] == pytest.approx(depth, abs=dx)
+    probe = result.gauges["p_0 [Pa]"][-1]
     assert probe == pytest.approx(1000 * G * (depth - 0.1), rel=0.05)

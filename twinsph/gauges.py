@@ -79,16 +79,30 @@ def kinetic_energy(particles: Particles) -> float:
 
 @dataclass
 class Gauges:
-    """Which gauges a run samples: pressure probes (points, SI) and column heights (x)."""
+    """Which gauges a run samples: pressure probes (points, SI) and column heights (x).
+
+    Column names are one field each in a CSV header, with no comma or quote inside, so
+    that `csv`, `numpy.genfromtxt(names=True)` and `pandas.read_csv` read one header field
+    per column: `p_K [Pa]` is probe K of `pressure_points`, `height_K [m]` the column height
+    at `height_at[K]`; `positions()` (written to run.json as `gauges`) says where each is.
+    """
 
     pressure_points: list = field(default_factory=list)
     height_at: list = field(default_factory=list)
 
     def columns(self) -> list[str]:
         names = ["t [s]", "kinetic energy [J]", "particles lost"]
-        names += [f"p{tuple(round(c, 6) for c in pt)} [Pa]" for pt in self.pressure_points]
-        names += [f"height at x={x:g} [m]" for x in self.height_at]
+        names += [f"p_{k} [Pa]" for k in range(len(self.pressure_points))]
+        names += [f"height_{k} [m]" for k in range(len(self.height_at))]
         return names
+
+    def positions(self) -> dict[str, dict]:
+        """{column: where it samples}: {'point': [x, y(, z)]} for a pressure probe [m],
+        {'x': x} for a column height [m]."""
+        out = {f"p_{k} [Pa]": {"point": [float(c) for c in point]}
+               for k, point in enumerate(self.pressure_points)}
+        out |= {f"height_{k} [m]": {"x": float(x)} for k, x in enumerate(self.height_at)}
+        return out
 
     def sample(self, t: float, particles: Particles, params: Parameters, lost: int) -> list:
         row = [t, kinetic_energy(particles), lost]
