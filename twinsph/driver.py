@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .backends import make_backend, resolve_backend
+from .estimate import MAX_STEPS, check_estimate, check_memory, estimate_run
 from .faults import NO_FAULT, SimulationFault
 from .geometry import build_particles, default_domain
 from .particles import BODY, FLUID, WALL, Particles
@@ -53,6 +54,10 @@ class SimulationResult:
     lost: int
     particle_counts: dict[str, int] = field(default_factory=dict)
     out: Path | None = None
+    steps_run: int | None = None  # this run's own steps (a restart's since its checkpoint)
+    compile_time: float = 0.0  # [s] the first call of each stage less a typical call
+    #: this run's wall time less the compilation in it, over its own steps and particles
+    ns_per_particle_step: float | None = None
 
 
 def _validate_layout(particles: Particles, params: Parameters, domain) -> None:
@@ -79,10 +84,15 @@ class Simulation:
     stopped_between_steps = False  # set when Ctrl-C stopped `run` at a step's end
 
     def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None):
+        if not isinstance(scene, Scene):
+            raise ValueError(f"scene={scene!r} is not valid: expected a twinsph.Scene "
+                             "(a shipped case: twinsph.cases.get(name))")
         self.scene = scene
         params = scene.resolve()
-        # before any work: a backend that cannot run the scene is refused here
+        # before any work: a backend that cannot run the scene, or a scene that cannot fit
+        # the host's memory, is refused here
         resolved = resolve_backend(backend)
+        check_memory(estimate_run(scene, 0.0, resolved[0], precision, params))
         particles, bodies = build_particles(scene, params)
         domain = default_domain(particles, params)
         _validate_layout(particles, params, domain)
@@ -113,6 +123,41 @@ class Simulation:
             "body": particles.count(BODY),
         }
         self.stage_times = {s: 0.0 for s in (*STAGES, *self.plan.stages)}
+        self._first_calls: dict[str, tuple[float, float]] = {}  # stage: (seconds, start)
+        self._stage_calls: dict[str, int] = {}
+        self.restarted_from: dict | None = None
+
+    @classmethod
+    def estimate(cls, scene: Scene, t_end: float, backend: str = "auto",
+                 precision: str | None = None):
+        """A `twinsph.estimate.RunEstimate` of running `scene` to `t_end` [s] on `backend`:
+        particles, memory, steps and a wall-time range, from the shapes alone (nothing is
+        allocated)."""
+        if not isinstance(scene, Scene):
+            raise ValueError(f"scene={scene!r} is not valid: expected a twinsph.Scene")
+        _check_t_end(t_end)
+        return estimate_run(scene, t_end, resolve_backend(backend)[0], precision)
+
+    def timings(self, since: float | None = None) -> tuple[dict[str, float], float, float]:
+        """(stage times [s], compile time [s], compile time in stage calls that began at or
+        after the perf_counter time `since`). A stage's first call compiles it (Numba, CuPy)
+        or loads it from the cache: its compile time is that call less a typical later call
+        (their mean), and the stage time keeps the typical call."""
+        stage_times, compile_total, compile_since = {}, 0.0, 0.0
+        for name, total in self.stage_times.items():
+            first = self._first_calls.get(name)
+            if first is None:
+                stage_times[name] = total
+                continue
+            seconds, started = first
+            later = self._stage_calls[name] - 1
+            typical = min(seconds, total / later) if later else 0.0
+            compile_time = seconds - typical
+            stage_times[name] = total + typical
+            compile_total += compile_time
+            if since is not None and started >= since:
+                compile_since += compile_time
+        return stage_times, compile_total, compile_since
 
     @classmethod
     def from_checkpoint(cls, path, backend: str | None = None,
@@ -124,7 +169,7 @@ class Simulation:
         saved = read_checkpoint(path)
         meta = saved["meta"]
         sim = cls.__new__(cls)
-        sim.scene = None
+        sim.scene = saved["scene"]  # None for a checkpoint written without its scene
         sim._setup(saved["params"], saved["particles"], saved["bodies"],
                    tuple(np.asarray(b) for b in meta["domain"]), backend or meta["backend"],
                    precision or meta["precision"])
@@ -135,7 +180,11 @@ class Simulation:
         sim.steps = int(meta["steps"])
         sim._step_graph = None
         sim._first_backend_step, sim._setup_time_steps = sim.steps, 0
-        sim.stage_times.update(meta["stage_times"])
+        sim.restarted_from = {"path": str(path), "t": float(meta["t"]), "step": sim.steps,
+                              "case": meta.get("case"),
+                              "git_commit": meta.get("git_commit"),
+                              "versions": meta.get("versions")}
+        sim.saved_case = meta.get("case"), meta.get("case_parameters") or {}
         sim._clock = sim.backend.clock(meta["t"])
         sim._dt = sim.backend.clock(meta["dt"])
         sim._read_clock()
@@ -146,7 +195,13 @@ class Simulation:
     def _stage(self, name: str, *args) -> None:
         start = time.perf_counter()
         getattr(self.backend, name)(*args)
-        self.stage_times[name] += time.perf_counter() - start
+        seconds = time.perf_counter() - start
+        calls = self._stage_calls.get(name, 0)
+        self._stage_calls[name] = calls + 1
+        if calls == 0:  # the compiling call: kept apart (`timings`)
+            self._first_calls[name] = (seconds, start)
+        else:
+            self.stage_times[name] += seconds
 
     def _evaluate(self, density_step=0.0) -> None:
         self._stage("build_table")
@@ -254,8 +309,7 @@ class Simulation:
     def run(self, t_end: float, recorder: Recorder | None = None, progress: bool = True,
             max_steps: int | None = None) -> None:
         """Advance to t >= t_end (or max_steps more steps), sampling into `recorder`."""
-        if not (isinstance(t_end, int | float) and math.isfinite(t_end) and t_end >= 0):
-            raise ValueError(f"t_end={t_end!r} is not valid: expected a finite time >= 0 [s]")
+        _check_t_end(t_end)
         bar = None
         if progress:
             from tqdm.auto import tqdm
@@ -307,19 +361,29 @@ class Simulation:
         if recorder is not None:
             recorder.sample(self, force=True)
 
-    def result(self, recorder: Recorder | None, wall_time: float, out: Path | None):
+    def result(self, recorder: Recorder | None, wall_time: float, out: Path | None,
+               steps_run: int | None = None, compile_time: float = 0.0):
         particles, _ = self.backend.state()
         rec = recorder or Recorder(self)
+        stage_times, _, _ = self.timings()
         return SimulationResult(
             x=particles.x, v=particles.v, rho=particles.rho, p=particles.p,
             kind=particles.kind, body_id=particles.body_id,
             bodies=rec.body_series(), front=rec.front_series(), gauges=rec.gauge_series(),
             steps=self.steps, t=self.t, wall_time=wall_time,
-            stage_times=dict(self.stage_times), plan=self.plan, params=self.params,
+            stage_times=stage_times, plan=self.plan, params=self.params,
             backend=self.backend_name, precision=self.backend.precision,
             device=self.backend.device, lost=getattr(self.backend, "lost", 0),
             particle_counts=dict(self.particle_counts), out=out,
+            steps_run=self.steps if steps_run is None else steps_run,
+            compile_time=compile_time,
         )
+
+
+def _check_t_end(t_end) -> None:
+    if not (isinstance(t_end, int | float) and not isinstance(t_end, bool)
+            and math.isfinite(t_end) and t_end >= 0):
+        raise ValueError(f"t_end={t_end!r} is not valid: expected a finite time >= 0 [s]")
 
 
 @contextlib.contextmanager
@@ -360,29 +424,59 @@ def simulate(
     restart: str | Path | None = None,
     vtk: bool = False,
     surface: bool = False,
+    allow_long: bool = False,
 ) -> SimulationResult:
     """Run `scene` to `t_end` seconds on `backend` ('auto', 'reference', 'gpu').
 
     With `out`, writes snapshots (`.npz`, every `output_interval` s of simulated time,
-    default t_end/20) and `run.json` there. Time series (bodies, surge front, and the
-    `gauges`, a `twinsph.gauges.Gauges`, written to gauges.csv) are sampled every
-    `sample_interval` s (default t_end/200). With `out` and `checkpoint_interval`, writes
-    `checkpoint.npz` there every that many seconds of simulated time, atomically, and once
-    more if the run is interrupted (Ctrl-C). `restart` (a checkpoint path; `scene` may then
-    be None) goes on from a checkpoint instead of starting the scene. With `out`, `vtk`
-    writes a ParaView .vtu beside each snapshot and `snapshots.pvd` (twinsph.paraview), and
-    `surface` runs the backend's find_surface stage at each snapshot and stores its flags
-    (for pictures; twinsph.render). Returns a `SimulationResult`.
-    """
-    from .output import RunWriter
+    default t_end/20) and `run.json` there (at the start, at each snapshot, at the end).
+    Time series (bodies, surge front, and the `gauges`, a `twinsph.gauges.Gauges`, written
+    to gauges.csv) are sampled every `sample_interval` s (default t_end/200). With `out`
+    and `checkpoint_interval`, writes `checkpoint.npz` there every that many seconds of
+    simulated time, atomically, and once more if the run is interrupted (Ctrl-C).
+    `restart` (a checkpoint path) goes on from a checkpoint instead of starting the scene:
+    `scene` may then be None, and a `scene` or `case` given must be the checkpoint's
+    (twinsph.checkpoint.check_restart; only t_end, the outputs, the backend and the
+    precision may change). With `out`, `vtk` writes a ParaView .vtu beside each snapshot
+    and `snapshots.pvd` (twinsph.paraview), and `surface` runs the backend's find_surface
+    stage at each snapshot and stores its flags (for pictures; twinsph.render).
 
+    Before any work (twinsph.estimate): a scene that cannot fit the host's (or the
+    device's) memory is refused, and so is a run of more than 1e8 steps unless
+    `allow_long`; an output folder that cannot be written raises OSError naming it.
+    Returns a `SimulationResult`.
+    """
+    from .checkpoint import check_restart, read_checkpoint
+    from .output import RunWriter, check_output_folder
+
+    _check_t_end(t_end)
+    if out is not None:
+        check_output_folder(Path(out))
+    estimate = None
     if restart is not None:
+        check_restart(read_checkpoint(restart), restart, scene=scene, case=case)
         sim = Simulation.from_checkpoint(restart, backend=None if backend == "auto" else backend,
                                          precision=precision)
+        if case is None and sim.restarted_from["case"] is not None:
+            case, case_params = sim.saved_case
     elif scene is None:
         raise ValueError("scene=None is not valid: give a scene, or restart= a checkpoint")
+    elif not isinstance(scene, Scene):
+        raise ValueError(f"scene={scene!r} is not valid: expected a twinsph.Scene (a shipped "
+                         "case: twinsph.cases.get(name))")
     else:
+        estimate = estimate_run(scene, t_end, resolve_backend(backend)[0], precision)
+        check_estimate(estimate, allow_long=allow_long, max_steps=max_steps)
         sim = Simulation(scene, backend=backend, precision=precision)
+    if restart is not None and not allow_long:
+        steps_left = math.ceil(max(0.0, t_end - sim.t) / sim.dt) if sim.dt > 0 else 0
+        if max_steps is not None:
+            steps_left = min(steps_left, max_steps)
+        if steps_left > MAX_STEPS:
+            raise ValueError(f"t_end={t_end!r} needs about {steps_left:.3g} more steps from "
+                             f"the checkpoint (dt = {sim.dt:.3g} s), more than the "
+                             f"{MAX_STEPS:.0e} a run takes unless asked for: pass "
+                             "allow_long=True (--allow-long)")
     recorder = Recorder(sim, sample_interval=sample_interval or max(t_end, 1e-12) / 200)
     recorder.gauges = gauges
     writer = None
@@ -390,9 +484,13 @@ def simulate(
         writer = RunWriter(Path(out), sim, case=case, case_params=case_params,
                            output_interval=output_interval or max(t_end, 1e-12) / 20,
                            checkpoint_interval=checkpoint_interval, vtk=vtk,
-                           surface=surface)
+                           surface=surface, gauges=gauges,
+                           estimate=estimate.as_dict() if estimate is not None else None)
         recorder.writer = writer
+    start_steps = sim.steps
     wall_start = time.perf_counter()
+    if writer is not None:
+        writer.started(sim, wall_start)
     try:
         sim.run(t_end, recorder=recorder, progress=progress, max_steps=max_steps)
     except (SimulationFault, KeyboardInterrupt) as stop:
@@ -407,5 +505,10 @@ def simulate(
     wall = time.perf_counter() - wall_start
     if writer is not None:
         writer.finish(sim, recorder, wall)
-    return sim.result(recorder, wall, Path(out) if out is not None else None)
-
+    _, compile_time, compile_in_run = sim.timings(since=wall_start)
+    result = sim.result(recorder, wall, Path(out) if out is not None else None,
+                        steps_run=sim.steps - start_steps, compile_time=compile_time)
+    result.ns_per_particle_step = (1e9 * max(0.0, wall - compile_in_run)
+                                   / max(1, result.steps_run)
+                                   / max(1, sim.particle_counts["total"]))
+    return result

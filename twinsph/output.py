@@ -1,8 +1,17 @@
 """Run outputs: snapshots (`snapshots/snap_NNNNN.npz`, optionally `.vtu` beside them and
-`snapshots.pvd`), time series and `run.json`."""
+`snapshots.pvd`), time series and `run.json`.
+
+run.json is written when the run starts (`status` 'running'), rewritten at each snapshot
+and finished at the end ('finished', or 'stopped' with why), so a run killed on the way
+leaves a record that lists the snapshots it wrote. Every file is written atomically
+(twinsph.atomic) with the mode 0666 less the umask. A folder that cannot be written, or a
+full disk, raises `OSError` naming the path.
+"""
 
 from __future__ import annotations
 
+import errno
+import io
 import json
 import os
 import platform
@@ -12,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .atomic import atomic_write_bytes
+from .atomic import atomic_write_bytes, atomic_write_text
 
 SNAPSHOT_FIELDS = ("x", "v", "rho", "p", "kind", "body_id")
 
@@ -40,6 +49,33 @@ def versions() -> dict[str, str]:
             "python": platform.python_version()}
 
 
+def check_output_folder(out: Path) -> Path:
+    """Make `out` (and its parents) and check that a file can be written there, before any
+    work; raises OSError naming the path: NotADirectoryError where `out` or a parent is a
+    file, PermissionError, or OSError (a read-only filesystem, a full disk)."""
+    out = Path(out)
+    for folder in (out, *out.parents):
+        if folder.exists() and not folder.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, "it is a file, not a folder", str(folder))
+    out.mkdir(parents=True, exist_ok=True)
+    probe = out / ".twinsph-write-check"
+    atomic_write_bytes(probe, b"")
+    probe.unlink()
+    return out
+
+
+def csv_text(columns: list[str], table: np.ndarray) -> str:
+    """A CSV file's text: one header line with one field per column (names hold no comma
+    or quote), then one line per row, floats written with 17 significant digits."""
+    for name in columns:
+        if "," in name or '"' in name:
+            raise ValueError(f"column name {name!r} is not valid in a CSV header: no , or \"")
+    buffer = io.StringIO()
+    np.savetxt(buffer, np.asarray(table, dtype=np.float64).reshape(len(table), len(columns)),
+               delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+    return buffer.getvalue()
+
+
 def _jsonable(value):
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
@@ -65,14 +101,16 @@ def surface_flags(backend) -> np.ndarray:
 
 
 class RunWriter:
-    """Writes a run's snapshots at a fixed simulated-time interval, then its run.json."""
+    """Writes a run's run.json (at once, at each snapshot and at the end), its snapshots at a
+    fixed simulated-time interval, its checkpoints and its time series."""
 
     def __init__(self, out: Path, sim, case: str | None, case_params: dict | None,
                  output_interval: float, checkpoint_interval: float | None = None,
-                 vtk: bool = False, surface: bool = False) -> None:
+                 vtk: bool = False, surface: bool = False, gauges=None,
+                 estimate: dict | None = None) -> None:
         if not (output_interval > 0):
             raise ValueError(f"output_interval={output_interval!r} is not valid: expected > 0 s")
-        self.out = out
+        self.out = Path(out)
         self.case = case
         self.case_params = case_params or {}
         self.output_interval = output_interval
@@ -89,7 +127,18 @@ class RunWriter:
         self.next_checkpoint = sim.t + (checkpoint_interval or np.inf)
         self.vtk = vtk  # a .vtu beside each snapshot, and snapshots.pvd (twinsph.paraview)
         self.surface = surface  # free-surface flags in each snapshot (for pictures)
-        (out / "snapshots").mkdir(parents=True, exist_ok=True)
+        self.gauges = gauges  # a twinsph.gauges.Gauges: where its columns sample, in run.json
+        self.estimate = estimate
+        self.start_steps = sim.steps  # this run's own steps: its speed counts only those
+        self.wall_start = None  # set by `started`
+        self.series: dict[str, str] = {}
+        check_output_folder(self.out)
+        (self.out / "snapshots").mkdir(parents=True, exist_ok=True)
+
+    def started(self, sim, wall_start: float) -> None:
+        """Write run.json with `status` 'running' (before the first step)."""
+        self.wall_start = wall_start
+        self.write_record(sim, status="running")
 
     def write_checkpoint(self, sim) -> Path | None:
         """checkpoint.npz in the run folder (atomic), if checkpoints were asked for."""
@@ -97,7 +146,8 @@ class RunWriter:
             return None
         from .checkpoint import write_checkpoint
 
-        return write_checkpoint(self.out / "checkpoint.npz", sim)
+        return write_checkpoint(self.out / "checkpoint.npz", sim, case=self.case,
+                                case_params=self.case_params)
 
     def maybe_snapshot(self, sim) -> None:
         if sim.t >= self.next_checkpoint:
@@ -107,23 +157,27 @@ class RunWriter:
         if sim.t + 1e-12 * max(1.0, sim.t) < self.next_output:
             return
         self.write_snapshot(sim)
+        self.write_record(sim, status="running")
         while self.next_output <= sim.t:
             self.next_output += self.output_interval
 
-    def write_snapshot(self, sim) -> Path:
+    def write_snapshot(self, sim, stopped: str | None = None) -> Path:
+        """snapshots/snap_NNNNN.npz of the state now; `stopped` marks the last one of a run
+        that stopped on a fault or an interrupt (its state may hold the fault's NaN)."""
         particles, _ = sim.backend.state()
         index = len(self.snapshots)
         path = self.out / "snapshots" / f"snap_{index:05d}.npz"
-        import io
-
         fields = {f: getattr(particles, f) for f in SNAPSHOT_FIELDS}
-        if self.surface:
+        # the surface stage needs finite positions (a fault's state may not have them)
+        if self.surface and np.isfinite(particles.x).all():
             fields["surface"] = surface_flags(sim.backend)
         buffer = io.BytesIO()
         np.savez_compressed(buffer, t=sim.t, step=sim.steps, **fields)
         atomic_write_bytes(path, buffer.getvalue())
         entry = {"index": index, "t": sim.t, "step": sim.steps,
                  "file": str(path.relative_to(self.out))}
+        if stopped is not None:
+            entry["stopped"] = stopped
         if self.vtk:
             from .paraview import vtu_path_of, write_pvd, write_vtu
 
@@ -135,32 +189,51 @@ class RunWriter:
                       [(s["t"], self.out / s["vtk"]) for s in self.snapshots])
         return path
 
-    def finish(self, sim, recorder, wall_time: float, stopped: str | None = None) -> None:
-        if not self.snapshots or self.snapshots[-1]["step"] != sim.steps:
-            if stopped is None:
-                self.write_snapshot(sim)
-        series = {}
+    def write_series(self, recorder) -> None:
+        """front.csv, gauges.csv and bodies.npz, from what `recorder` sampled."""
         front = recorder.front_series()
         if front:
-            np.savetxt(self.out / "front.csv", np.column_stack([front["t"], front["x"]]),
-                       delimiter=",", header="t [s],front x [m]", comments="")
-            series["front"] = "front.csv"
+            atomic_write_text(self.out / "front.csv", csv_text(
+                ["t [s]", "front x [m]"], np.column_stack([front["t"], front["x"]])))
+            self.series["front"] = "front.csv"
         gauge_table = recorder.gauge_series()
         if gauge_table:
-            np.savetxt(self.out / "gauges.csv", np.column_stack(list(gauge_table.values())),
-                       delimiter=",", header=",".join(gauge_table), comments="")
-            series["gauges"] = "gauges.csv"
+            atomic_write_text(self.out / "gauges.csv", csv_text(
+                list(gauge_table), np.column_stack(list(gauge_table.values()))))
+            self.series["gauges"] = "gauges.csv"
         if self.vtk:
-            series["paraview"] = "snapshots.pvd"
+            self.series["paraview"] = "snapshots.pvd"
         bodies = recorder.body_series()
         if bodies:
-            import io
-
             buffer = io.BytesIO()
             np.savez(buffer, **bodies)
             atomic_write_bytes(self.out / "bodies.npz", buffer.getvalue())
-            series["bodies"] = "bodies.npz"
+            self.series["bodies"] = "bodies.npz"
+
+    def finish(self, sim, recorder, wall_time: float, stopped: str | None = None) -> None:
+        """The last snapshot (also when the run stopped), the series, and run.json's final
+        form ('finished', or 'stopped' with `stopped` saying why)."""
+        if not self.snapshots or self.snapshots[-1]["step"] != sim.steps:
+            self.write_snapshot(sim, stopped=stopped)
+        self.write_series(recorder)
+        self.write_record(sim, status="finished" if stopped is None else "stopped",
+                          stopped=stopped, wall_time=wall_time)
+
+    def write_record(self, sim, status: str, stopped: str | None = None,
+                     wall_time: float | None = None) -> None:
+        """run.json as the run stands: 'running' (rewritten at each snapshot), 'finished'
+        or 'stopped'. Speed figures count this run's own steps and wall time (a restart's
+        steps since its checkpoint); compile_time_s is the first call of each stage less a
+        typical later call (Numba's or CuPy's compilation, or loading it from the cache),
+        kept out of stage_times_s."""
+        import time
+
+        if wall_time is None:
+            wall_time = time.perf_counter() - self.wall_start if self.wall_start else 0.0
+        steps_run = sim.steps - self.start_steps
+        stage_times, compile_time, compile_in_run = sim.timings(since=self.wall_start)
         record = {
+            "status": status,
             "case": self.case,
             "case_parameters": self.case_params,
             "parameters": sim.params.as_dict(),
@@ -173,24 +246,30 @@ class RunWriter:
             "particle_counts": sim.particle_counts,
             "particles_lost": getattr(sim.backend, "lost", 0),
             "steps": sim.steps,
+            "steps_this_run": steps_run,
             "simulated_time": sim.t,
             "wall_time_s": wall_time,
-            "ns_per_particle_step": (1e9 * wall_time / max(1, sim.steps)
+            "ns_per_particle_step": (1e9 * max(0.0, wall_time - compile_in_run)
+                                     / max(1, steps_run)
                                      / max(1, sim.particle_counts["total"])),
-            "stage_times_s": sim.stage_times,
+            "compile_time_s": compile_time,
+            "stage_times_s": stage_times,
             "stage_times_clock": (
-                "host wall clock around each stage call; the GPU backend runs its stages "
-                "asynchronously, so there these are the host's times to issue them "
-                "(device times: benchmarks/gpu_check.sh)"
+                "host wall clock around each stage call, less the compilation "
+                "(compile_time_s); the GPU backend runs its stages asynchronously, so there "
+                "these are the host's times to issue them (device times: "
+                "benchmarks/gpu_check.sh)"
             ),
             "stage_plan": sim.plan.as_dict(),
             "domain": [list(map(float, b)) for b in sim.domain],
             "output_interval": self.output_interval,
             "snapshots": self.snapshots,
-            "series": series,
+            "series": dict(self.series),
+            "gauges": self.gauges.positions() if self.gauges is not None else {},
+            "estimate": self.estimate,
+            "restarted_from": getattr(sim, "restarted_from", None),
             "stopped": stopped,
             "versions": versions(),
             "git_commit": git_commit(),
         }
-        text = json.dumps(_jsonable(record), indent=2)
-        atomic_write_bytes(self.out / "run.json", text.encode())
+        atomic_write_text(self.out / "run.json", json.dumps(_jsonable(record), indent=2))
