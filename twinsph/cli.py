@@ -2,9 +2,13 @@
 `twinsph render OUT` draws a run's snapshots and animates them, `twinsph vtk OUT` writes
 them as ParaView files.
 
-Exit codes: 0 done; 2 bad input (argument, parameter, backend), shown as one line
-`twinsph: error: ...`; 3 the simulation stopped on a fault (`SimulationFault`); 130
-interrupted with Ctrl-C. Set TWINSPH_DEBUG=1 to see the traceback behind an input error.
+Exit codes (EXIT_CODES): 0 done; 2 bad input (argument, parameter, backend, a scene too
+large for the memory or too long without --allow-long, a damaged checkpoint or one that is
+not of this case), shown as one line `twinsph: error: ...`; 3 the simulation stopped on a
+fault (`SimulationFault`); 4 an output that cannot be written (the --out folder is a file,
+has no write permission, is on a read-only filesystem, or the disk is full), one line naming
+the path; 130 interrupted with Ctrl-C. Set TWINSPH_DEBUG=1 to see the traceback behind an
+input or output error.
 """
 
 from __future__ import annotations
@@ -25,7 +29,15 @@ from .backends import BACKENDS, resolve_backend
 from .faults import SimulationFault
 from .scene import PARAMETER_DOCS
 
-EXIT_INPUT, EXIT_FAULT, EXIT_INTERRUPTED = 2, 3, 130
+EXIT_INPUT, EXIT_FAULT, EXIT_OUTPUT, EXIT_INTERRUPTED = 2, 3, 4, 130
+EXIT_CODES = (
+    "exit codes: 0 done; 2 bad input (an argument or parameter, a scene too large for the "
+    "memory or, without --allow-long, longer than 1e8 steps, a damaged checkpoint or one of "
+    "another case); 3 the simulation stopped on a fault; 4 an output that cannot be written "
+    "(--out is a file, not writable, on a read-only filesystem, or the disk is full); 130 "
+    "interrupted (Ctrl-C). Errors are one line `twinsph: error: ...` (TWINSPH_DEBUG=1 shows "
+    "the traceback)."
+)
 
 #: Time-series files a run may write beside run.json (see twinsph.output.RunWriter).
 SERIES_FILES = ("front.csv", "bodies.npz", "gauges.csv")
@@ -73,6 +85,15 @@ def _scheme_epilog() -> str:
             f"{name}: {doc}", width=96, initial_indent="  ", subsequent_indent="      "
         )
     lines.append("the case's own parameters are listed by `twinsph cases`.")
+    lines.append("")
+    lines.append("restart (--restart PATH): the run goes on with the checkpoint's case, "
+                 "dimension and parameters;")
+    lines.append("  a CASE, --dim, --dx, --preset or --set that differs from them is an error. "
+                 "What may change:")
+    lines.append("  --t-end, --out, --output-interval, --checkpoint-interval, --backend, "
+                 "--precision, --vtk, --render.")
+    lines.append("")
+    lines += textwrap.wrap(EXIT_CODES, width=96)
     return "\n".join(lines)
 
 
@@ -80,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="twinsph",
         description="Weakly compressible SPH: a serial Numba reference and a CuPy GPU mirror.",
+        epilog=EXIT_CODES,
     )
     parser.add_argument("--version", action="version", version=f"twinsph {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -92,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     run.add_argument("case", metavar="CASE", help="case name (see `twinsph cases`)")
-    run.add_argument("--dim", type=int, choices=(2, 3), default=2, help="2 or 3 (default 2)")
+    run.add_argument("--dim", type=int, choices=(2, 3),
+                     help="2 or 3 (default 2, or the checkpoint's with --restart)")
     run.add_argument("--dx", type=_positive_float, help="particle spacing [m] (case default)")
     run.add_argument("--preset", help="one of the case's presets (see `twinsph cases`)")
     run.add_argument(
@@ -142,7 +165,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--restart",
         type=Path,
         metavar="PATH",
-        help="go on from a checkpoint written by an earlier run of this case",
+        help="go on from a checkpoint written by an earlier run of this case (its case and "
+        "parameters; only --t-end, outputs, backend and precision may change)",
+    )
+    run.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the estimate (particles, memory, steps, time range) and the plan, then "
+        "stop without running or writing anything",
+    )
+    run.add_argument(
+        "--allow-long",
+        action="store_true",
+        help="run even if t_end needs more than 1e8 steps (refused otherwise)",
     )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument(
@@ -368,13 +403,20 @@ def _preview(scene, backend: str) -> tuple[str, str, int, dict, str]:
 
 
 def summary(result, out: Path) -> str:
-    """The end-of-run report: steps, simulated and wall time, cost per particle-step, stages."""
+    """The end-of-run report: steps, simulated and wall time, cost per particle-step (this
+    run's own steps and wall time, less the compilation), compile time, stages."""
     n = result.particle_counts.get("total", len(result.x))
-    ns = 1e9 * result.wall_time / max(1, result.steps) / max(1, n)
+    steps_run = result.steps if result.steps_run is None else result.steps_run
+    ns = result.ns_per_particle_step
+    if ns is None:
+        ns = 1e9 * result.wall_time / max(1, steps_run) / max(1, n)
+    restarted = f" ({steps_run} in this run)" if steps_run != result.steps else ""
     lines = [
-        f"done: {result.steps} steps, simulated time {result.t:.6g} s, "
+        f"done: {result.steps} steps{restarted}, simulated time {result.t:.6g} s, "
         f"wall time {result.wall_time:.3g} s, {ns:.4g} ns per particle-step "
         f"({n} particles, {result.backend}, {result.precision})",
+        f"compile time {result.compile_time:.3g} s (first call of each stage less a typical "
+        "call; not in the stage times)",
     ]
     if result.lost:
         lines.append(f"particles lost (left the domain): {result.lost}")
@@ -388,32 +430,81 @@ def summary(result, out: Path) -> str:
     return "\n".join(lines)
 
 
-def command_run(args: argparse.Namespace) -> int:
+def _restart_arguments(args: argparse.Namespace, given: dict[str, Any]):
+    """With --restart: (dim, case parameters) of the checkpoint, the command line's merged
+    over them; a case or parameter that differs from the checkpoint's is an InputError."""
+    from .checkpoint import read_checkpoint
+
+    saved = read_checkpoint(args.restart)  # ValueError (exit 2) for a damaged one
+    meta = saved["meta"]
+    path = str(args.restart)
+    if meta.get("case") is not None and meta["case"] != args.case:
+        raise InputError(f"--restart {path!r} is not valid for case {args.case!r}: the "
+                         f"checkpoint is of case {meta['case']!r}")
+    dim = saved["params"].dim
+    if args.dim is not None and args.dim != dim:
+        raise InputError(f"--dim {args.dim} is not valid with --restart {path!r}: the "
+                         f"checkpoint is {dim}D")
+    saved_given = meta.get("case_parameters") or {}
+    for name, value in given.items():
+        if name in saved_given and json.dumps(saved_given[name]) != json.dumps(value):
+            raise InputError(
+                f"{name}={value!r} is not valid with --restart {path!r}: the checkpoint's run "
+                f"had {name}={saved_given[name]!r}; a restart goes on with the checkpoint's "
+                "parameters (only --t-end, outputs, backend and precision may change)")
+    return dim, {**saved_given, **given}
+
+
+def _build_scene(name: str, dim: int, given: dict[str, Any]):
+    """The case's scene; a value of the wrong type (a TypeError, OverflowError or
+    ZeroDivisionError inside the case) is an InputError naming the parameters given."""
     from . import cases
-    from .driver import simulate
+
+    try:
+        return cases.get(name, dim=dim, **given)
+    except (TypeError, OverflowError, ZeroDivisionError, AttributeError) as error:
+        shown = ", ".join(f"{k}={v!r}" for k, v in given.items()) or "the defaults"
+        raise InputError(f"the parameters of case {name!r} ({shown}) are not valid: "
+                         f"{type(error).__name__}: {error}") from None
+
+
+def command_run(args: argparse.Namespace) -> int:
+    from .driver import Simulation, simulate
+    from .estimate import check_estimate
 
     _check_case(args.case)
     given = case_arguments(args)
-    scene = cases.get(args.case, dim=args.dim, **given)
-    t_end = args.t_end if args.t_end is not None else default_t_end(args.case, args.dim, given)
-    out = args.out if args.out is not None else Path("runs") / f"{args.case}-{args.dim}d"
+    dim = args.dim or 2
+    if args.restart is not None:
+        dim, given = _restart_arguments(args, given)
+    scene = _build_scene(args.case, dim, given)
+    t_end = args.t_end if args.t_end is not None else default_t_end(args.case, dim, given)
+    out = args.out if args.out is not None else Path("runs") / f"{args.case}-{dim}d"
 
     if args.restart is not None:
         print(f"restarting from {args.restart}")
+    estimate = Simulation.estimate(scene, t_end, backend=args.backend, precision=args.precision)
+    print(estimate.describe())
+    sys.stdout.flush()
+    if args.restart is None:  # a restart's steps are counted from its checkpoint's dt
+        check_estimate(estimate, allow_long=args.allow_long)
     backend, reason, n, counts, plan = _preview(scene, args.backend)
     print(
-        f"case {args.case}, {args.dim}D, dx = {scene.dx:g} m, t_end = {t_end:g} s, "
+        f"case {args.case}, {dim}D, dx = {scene.dx:g} m, t_end = {t_end:g} s, "
         f"{n} particles ({counts['fluid']} fluid, {counts['wall']} wall, "
         f"{counts['body']} body)"
     )
     print(f"backend: {backend} ({reason})")
     print(plan)
+    if args.dry_run:
+        print(f"dry run: nothing run, nothing written (output would be {out})")
+        return 0
     print(f"output: {out}")
     sys.stdout.flush()
     started = time.time()
     try:
         result = simulate(
-            None if args.restart is not None else scene,
+            scene,
             backend=args.backend,
             t_end=t_end,
             precision=args.precision,
@@ -426,6 +517,7 @@ def command_run(args: argparse.Namespace) -> int:
             restart=args.restart,
             vtk=args.vtk,
             surface=args.render,
+            allow_long=args.allow_long,
         )
     except SimulationFault as fault:
         print(f"twinsph: {fault}", file=sys.stderr)
@@ -489,6 +581,12 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"twinsph: error: {error}", file=sys.stderr)
         return EXIT_INPUT
+    except MemoryError as error:  # what the estimate did not foresee
+        if os.environ.get("TWINSPH_DEBUG"):
+            raise
+        print(f"twinsph: error: out of memory ({error or 'MemoryError'}): use a larger dx "
+              "(fewer particles) or a smaller domain", file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:
         print("\ntwinsph: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -496,6 +594,22 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
+    except OSError as error:  # an output that cannot be written: one line naming the path
+        if os.environ.get("TWINSPH_DEBUG"):
+            raise
+        print(f"twinsph: error: {describe_os_error(error)}", file=sys.stderr)
+        return EXIT_OUTPUT
+
+
+def describe_os_error(error: OSError) -> str:
+    """One line for an OSError: the path, then what went wrong."""
+    what = error.strerror or str(error) or type(error).__name__
+    if error.filename is None:
+        return f"cannot write the outputs: {what} ({type(error).__name__})"
+    path = str(error.filename)
+    if isinstance(error, NotADirectoryError):
+        return f"cannot write to {path!r}: {what} (give --out a folder)"
+    return f"cannot write {path!r}: {what} ({type(error).__name__})"
 
 
 if __name__ == "__main__":
