@@ -581,6 +581,14 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"twinsph: error: {error}", file=sys.stderr)
         return EXIT_INPUT
+    except ArithmeticError as error:  # a value out of the range the scheme can compute
+        if os.environ.get("TWINSPH_DEBUG"):
+            raise
+        given = " ".join(getattr(args, "assignments", []) or []) or "none given"
+        print(f"twinsph: error: the scene's parameters are out of the range the scheme can "
+              f"compute ({type(error).__name__}: {error}); --set values: {given}",
+              file=sys.stderr)
+        return EXIT_INPUT
     except MemoryError as error:  # what the estimate did not foresee
         if os.environ.get("TWINSPH_DEBUG"):
             raise
