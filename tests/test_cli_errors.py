@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from twinsph.cli import EXIT_CODES, build_parser, main
+from twinsph.cli import build_parser, main
 
 RUN = ["run", "dam-break", "--dx", "0.0365", "--t-end", "0.002", "--no-progress"]
 ROOT = Path(__file__).resolve().parent.parent
@@ -101,6 +101,7 @@ def test_an_output_error_during_the_run_is_exit_4(tmp_path, capsys, monkeypatch)
         (["--set", "kernel=gauss"], "kernel='gauss'"),
         (["--dx", "0.000001"], "too large for this machine"),
         (["--t-end", "1e7"], "--allow-long"),
+        (["--output-interval", "1e-9"], "output_interval=1e-09"),
     ],
 )
 def test_bad_values_exit_2_with_one_line(tmp_path, capsys, arguments, words):
@@ -131,6 +132,8 @@ def test_out_of_memory_anyway_is_exit_2_with_one_line(tmp_path, capsys, monkeypa
 
 
 def test_the_exit_codes_are_in_the_help_and_the_docs():
+    from twinsph.cli import EXIT_CODES
+
     parser = build_parser()
     assert "4 an output that cannot be written" in EXIT_CODES
     assert "exit codes:" in parser.format_help()
@@ -139,3 +142,31 @@ def test_the_exit_codes_are_in_the_help_and_the_docs():
     docs = (ROOT / "docs" / "reference" / "cli.md").read_text()
     for code in ("0", "2", "3", "4", "130"):
         assert f"| {code} |" in docs
+
+
+@pytest.mark.parametrize(
+    ("call", "words"),
+    [
+        (lambda simulate, scene: simulate("dam-break", t_end=0.01), "scene='dam-break'"),
+        (lambda simulate, scene: simulate(scene, t_end="0.01"), "t_end='0.01'"),
+        (lambda simulate, scene: simulate(scene, t_end=0.01, max_steps=-5), "max_steps=-5"),
+        (lambda simulate, scene: simulate(scene, t_end=0.01, checkpoint_interval=0.005),
+         "without out="),
+        (lambda simulate, scene: simulate(scene, t_end=0.01, sample_interval=0.001,
+                                          output_interval=-1.0), "output_interval=-1.0"),
+    ],
+)
+def test_simulate_refuses_bad_run_options_naming_them(call, words):
+    from twinsph import cases, simulate
+
+    scene = cases.get("dam-break", dim=2, dx=0.0365)
+    with pytest.raises(ValueError) as error:
+        call(simulate, scene)
+    assert words in str(error.value)
+
+
+def test_an_empty_scene_is_a_value_error_before_any_work():
+    from twinsph import Scene, Simulation
+
+    with pytest.raises(ValueError, match="no particles"):
+        Simulation(Scene(2, 0.01, c0=10.0), backend="reference")

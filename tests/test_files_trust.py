@@ -15,7 +15,6 @@ import pytest
 
 import twinsph
 from twinsph import cases
-from twinsph.estimate import REFERENCE_BYTES_PER_PARTICLE, estimate_run
 from twinsph.faults import SimulationFault
 from twinsph.gauges import Gauges
 
@@ -174,6 +173,8 @@ def test_estimate_counts_the_particles_the_scene_builds(name, params):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_reference_bytes_per_particle_is_what_the_backend_holds(dim):
+    from twinsph.estimate import REFERENCE_BYTES_PER_PARTICLE
+
     sim = twinsph.Simulation(cases.get("dam-break", dim=dim, dx=DX), backend="reference")
     backend, seen, held = sim.backend, set(), 0
     for value in vars(backend).values():
@@ -203,6 +204,8 @@ def test_a_scene_too_large_for_the_host_is_refused_before_allocating(monkeypatch
 
 
 def test_a_run_of_more_than_1e8_steps_is_refused_unless_asked_for(monkeypatch):
+    from twinsph.estimate import estimate_run
+
     with pytest.raises(ValueError, match="allow_long=True"):
         twinsph.simulate(_scene(), backend="reference", t_end=1e6, progress=False)
     estimate = estimate_run(_scene(), 1e6, "reference")

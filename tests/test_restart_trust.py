@@ -12,7 +12,7 @@ import pytest
 
 import twinsph
 from twinsph import cases
-from twinsph.checkpoint import read_checkpoint, scene_record
+from twinsph.checkpoint import read_checkpoint
 from twinsph.cli import main
 
 DX = 0.0365
@@ -43,6 +43,8 @@ def _rewrite(source: Path, target: Path, meta=None, **arrays) -> Path:
 
 
 def test_checkpoint_holds_its_scene_case_parameters_and_versions(first_run):
+    from twinsph.checkpoint import scene_record
+
     saved = read_checkpoint(first_run / "checkpoint.npz")
     meta = saved["meta"]
     assert meta["case"] == "dam-break" and meta["case_parameters"] == {"dx": DX}

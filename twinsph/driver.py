@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import numbers
 import signal
 import threading
 import time
@@ -92,7 +93,11 @@ class Simulation:
         # before any work: a backend that cannot run the scene, or a scene that cannot fit
         # the host's memory, is refused here
         resolved = resolve_backend(backend)
-        check_memory(estimate_run(scene, 0.0, resolved[0], precision, params))
+        estimate = estimate_run(scene, 0.0, resolved[0], precision, params)
+        if estimate.particles == 0:
+            raise ValueError("scene has no particles: add a fluid box, fluid particles or a "
+                             "body")
+        check_memory(estimate)
         particles, bodies = build_particles(scene, params)
         domain = default_domain(particles, params)
         _validate_layout(particles, params, domain)
@@ -380,6 +385,31 @@ class Simulation:
         )
 
 
+#: A run writes at most this many snapshots (t_end / output_interval).
+MAX_SNAPSHOTS = 10_000
+
+
+def _check_run_options(out, output_interval, checkpoint_interval, max_steps, t_end) -> None:
+    """The options of `simulate` that are not the scene's, checked before any work."""
+    for name, value in (("output_interval", output_interval),
+                        ("checkpoint_interval", checkpoint_interval)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                                  or not (math.isfinite(value) and value > 0)):
+            raise ValueError(f"{name}={value!r} is not valid: expected a finite time > 0 [s]")
+    if checkpoint_interval is not None and out is None:
+        raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid without "
+                         "out=: checkpoints are written in the output folder")
+    if output_interval is not None and t_end / output_interval > MAX_SNAPSHOTS:
+        raise ValueError(f"output_interval={output_interval!r} is not valid: it would write "
+                         f"{t_end / output_interval:.3g} snapshots over t_end={t_end!r} s, "
+                         f"expected at most {MAX_SNAPSHOTS} (output_interval >= "
+                         f"{t_end / MAX_SNAPSHOTS:.3g} s)")
+    if max_steps is not None and (isinstance(max_steps, bool)
+                                  or not isinstance(max_steps, numbers.Integral) or max_steps < 0):
+        raise ValueError(f"max_steps={max_steps!r} is not valid: expected an integer >= 0 "
+                         "(or None: no limit)")
+
+
 def _check_t_end(t_end) -> None:
     if not (isinstance(t_end, int | float) and not isinstance(t_end, bool)
             and math.isfinite(t_end) and t_end >= 0):
@@ -450,6 +480,7 @@ def simulate(
     from .output import RunWriter, check_output_folder
 
     _check_t_end(t_end)
+    _check_run_options(out, output_interval, checkpoint_interval, max_steps, t_end)
     if out is not None:
         check_output_folder(Path(out))
     estimate = None
