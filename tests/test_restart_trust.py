@@ -168,3 +168,18 @@ def test_restart_with_the_same_case_and_no_parameters_goes_on(first_run, tmp_pat
     record = json.loads((out / "run.json").read_text())
     assert record["dx"] == DX and record["case_parameters"] == {"dx": DX}
     assert record["simulated_time"] >= 0.015 and record["status"] == "finished"
+
+
+@pytest.mark.parametrize("name", cases.names())
+@pytest.mark.parametrize("dim", [2, 3])
+def test_every_case_scene_rebuilds_from_its_record(name, dim):
+    from twinsph.checkpoint import scene_from_record, scene_record
+
+    try:
+        scene = cases.get(name, dim=dim)
+    except ValueError:
+        pytest.skip(f"{name} has no {dim}D form")
+    record, arrays = scene_record(scene)
+    rebuilt = scene_from_record(record, {k.removeprefix("scene."): v for k, v in arrays.items()})
+    assert scene_record(rebuilt)[0] == record
+    assert rebuilt.resolve() == scene.resolve()
