@@ -42,8 +42,11 @@ NS_PER_PARTICLE_STEP = {
     ("parallel", 2): (300.0, 3000.0), ("parallel", 3): (1500.0, 22000.0),
     ("gpu", 2): (0.55, 2.3), ("gpu", 3): (2.7, 9.0),
 }
-#: The GPU's step is launch-bound below ~1e5 particles: about 0.3 ms a step whatever N.
-GPU_LEAST_SECONDS_PER_STEP = 3e-4
+#: The least wall time of a step whatever N [s]: the GPU's step is launch-bound below ~1e5
+#: particles (0.31-0.33 ms, docs/steps/11-speed.md); on the 2-core development machine
+#: (2026-12-22) a 103-particle dam break took 0.17 ms a step on the reference and 12 ms on
+#: the parallel backend (its threads' start and join).
+LEAST_SECONDS_PER_STEP = {"reference": 1e-4, "parallel": 1e-2, "gpu": 3e-4}
 #: Runs of more steps than this are refused unless asked for (`allow_long`, --allow-long).
 MAX_STEPS = 10**8
 
@@ -253,9 +256,9 @@ def estimate_run(scene: Scene, t_end: float, backend: str = "reference",
     evaluations = 2 if params.integrator == "predictor-corrector" else 1
     low = steps * n * low_ns * 1e-9
     high = 2 * steps * n * high_ns * evaluations * 1e-9
-    if backend == "gpu":
-        low = max(low, steps * GPU_LEAST_SECONDS_PER_STEP)
-        high = max(high, 2 * steps * GPU_LEAST_SECONDS_PER_STEP * evaluations)
+    least = LEAST_SECONDS_PER_STEP[backend]
+    low = max(low, steps * least)
+    high = max(high, 2 * steps * least * evaluations)
     return RunEstimate(backend=backend, particles=n, fluid=fluid, wall=wall, body=body,
                        cells=cells, host_bytes=int(host),
                        host_available=host_memory_available(), device_bytes=device_bytes,
