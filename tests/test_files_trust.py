@@ -224,3 +224,41 @@ def test_cli_dry_run_prints_the_estimate_and_writes_nothing(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "estimate: ~103 particles" in printed and "steps" in printed
     assert "dry run" in printed and not out.exists()
+
+
+@pytest.mark.parametrize(("name", "dim", "params"), [
+    ("dam-break", 2, {"dx": DX / 2}),
+    ("dam-break", 3, {"dx": DX}),
+    ("water-entry", 2, {"dx": 0.11 / 4}),
+])
+def test_gpu_estimate_is_the_device_bytes_the_gpu_backend_would_check(name, dim, params):
+    """The device bytes of the estimate against gpu/layout.py's count for the particles
+    actually built, as GpuBackend makes it (its fields, its cells), computed on the host."""
+    from twinsph.estimate import estimate_run
+    from twinsph.geometry import build_particles, default_domain
+    from twinsph.gpu.layout import (
+        boundary_rows,
+        estimate_device_bytes,
+        first_boundary_id,
+        gather_mode,
+        kind_masses,
+        particle_fields,
+    )
+    from twinsph.grid import make_grid, n_cells
+    from twinsph.plan import make_plan
+
+    scene = cases.get(name, dim=dim, **params)
+    p = scene.resolve()
+    particles, _ = build_particles(scene, p)
+    plan = make_plan(p, particles)
+    lo, hi = default_domain(particles, p)
+    cells = n_cells(make_grid(lo, hi, p.support, p.periodic, p.cells_per_support, p.skin))
+    fields = particle_fields(dim, np.float32, plan.has_frames, plan.has_bodies, p.integrator,
+                             p.shifting, p.density_method == "summation",
+                             uniform_mass=kind_masses(particles) is not None,
+                             frames_by_id=first_boundary_id(particles.kind) is not None,
+                             table_skin=p.skin > 0)
+    built = estimate_device_bytes(particles.n, len(boundary_rows(particles.kind)), cells,
+                                  fields, gather_mode(particles.n))
+    estimate = estimate_run(scene, 0.1, "gpu", "float32")
+    assert estimate.device_bytes == pytest.approx(built, rel=0.05)
