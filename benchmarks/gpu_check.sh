@@ -15,9 +15,9 @@
 #    same machine (median of a few steps after warm-up at 1e4 and 1e5; at 1e6 only 2 steps,
 #    each of which takes seconds), and writes $OUT/gpu_bench.json (card, date, command,
 #    git commit, ns per particle-step);
-# 5. the studies of issue 6 (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some
+# 5. the speed studies (unless TWINSPH_NO_STUDIES is set; TWINSPH_STUDIES picks some
 #    of "ceilings dualsphysics scaling speedup floor stages speedup3d memory onepass
-#    pairqueue cells skin"; the default leaves out the last five), into a scratch folder
+#    cells skin"; the default leaves out the last four), into a scratch folder
 #    (TWINSPH_BENCH_DIR to keep it), packed after each one into $OUT/bench_results.tar.gz
 #    (the device returns at most 8 files), their log in $OUT/bench.log: the card's ceilings
 #    (benchmarks/ceilings.py), the GPU scaling study in 2D (1e4..1e7) and 3D (1e4..5e6)
@@ -26,13 +26,9 @@
 #    fraction (benchmarks/floor.py), the stage benchmarks (pytest-benchmark, both
 #    backends, benchmarks/test_bench_stages.py) and a 3D speed-up (1e4..1e6). About 5
 #    minutes on an H100 on top of the ~100 s above. "memory": the 3D float32 dam break at
-#    1e7 with each gather (TWINSPH_GATHER=double, scratch) and at 1e8 (benchmarks/big_scene.py:
-#    live and held bytes per particle; ~3 min). "onepass": the float32 one-pass dam breaks
-#    of benchmarks/onepass_float32.py (~1 min). "pairqueue": benchmarks/dualsphysics.py's
-#    one-pass runs, both wall models, with TWINSPH_PAIR_BATCH=0 and 16 (~3 min; sph.cuh
-#    PairQueue; TWINSPH_PAIR_BATCHES, TWINSPH_PAIRQUEUE_DIMS and
-#    TWINSPH_PAIRQUEUE_BOUNDARIES narrow it; TWINSPH_MEMORY_1E7_GATHERS="" leaves out the
-#    1e7 runs). "cells": the one-pass dam breaks of benchmarks/dualsphysics.py on cells of
+#    1e7 and at 1e8 (benchmarks/big_scene.py: live and held bytes per particle; ~3 min;
+#    TWINSPH_MEMORY_1E7="" leaves out the 1e7 run). "onepass": the float32 one-pass dam
+#    breaks of benchmarks/onepass_float32.py (~1 min). "cells": the one-pass dam breaks of benchmarks/dualsphysics.py on cells of
 #    2h and of h (cells_per_support 1 and 2; TWINSPH_CELLS_DIMS narrows it; ~2 min). "skin":
 #    the one-pass dam breaks with a table skin (table_skin 0 to 0.3 h in 2D, 0 and 0.1 in
 #    3D; TWINSPH_SKINS_2D, TWINSPH_SKINS_3D, TWINSPH_SKIN_CELLS_2D, TWINSPH_SKIN_CELLS_3D),
@@ -243,16 +239,6 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
                 --out "$BENCH/" --figure "$BENCH/speedup-3d.png"
             pack
         fi
-        if wants pairqueue; then  # DualSPHysics's dam breaks, pairs summed at once or queued
-            for batch in ${TWINSPH_PAIR_BATCHES:-0 16}; do
-                # shellcheck disable=SC2086  # the dims are words
-                TWINSPH_PAIR_BATCH=$batch timeout 150 python -m benchmarks.dualsphysics \
-                    --dims ${TWINSPH_PAIRQUEUE_DIMS:-2 3} --integrators verlet-dualsphysics \
-                    --boundaries ${TWINSPH_PAIRQUEUE_BOUNDARIES:-repulsive dbc} \
-                    --out "$BENCH/dualsphysics-pair-batch-$batch.json"
-            done
-            pack
-        fi
         if wants cells; then  # DualSPHysics's dam breaks on cells of 2h and of h (REACH 2)
             # shellcheck disable=SC2086  # the dims are words
             timeout 240 python -m benchmarks.dualsphysics --dims ${TWINSPH_CELLS_DIMS:-3 2} \
@@ -274,10 +260,10 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
             pack
         fi
         if wants memory; then  # issue 6: bytes per particle of a 3D float32 scene, 1e8 on one card
-            for gather in ${TWINSPH_MEMORY_1E7_GATHERS-double scratch}; do
-                TWINSPH_GATHER=$gather timeout 60 python -m benchmarks.big_scene --size 1e7 \
-                    --steps 5 --out "$BENCH/big_scene-3d-1e7-$gather.json"
-            done
+            if [ -n "${TWINSPH_MEMORY_1E7-1}" ]; then
+                timeout 60 python -m benchmarks.big_scene --size 1e7 --steps 5 \
+                    --out "$BENCH/big_scene-3d-1e7.json"
+            fi
             timeout 150 python -m benchmarks.big_scene --size 1e8 --steps 3 \
                 --out "$BENCH/big_scene-3d-1e8.json"
             pack

@@ -33,7 +33,6 @@ Shapes: N particles, d = dim; REAL is float32 or float64.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,8 +51,10 @@ GATHERED = "gathered"  # follows each sort: gathered in build_table (see gather_
 RECOMPUTED = "recomputed"  # rewritten for every particle after each sort: one buffer
 FRAME = "frame"  # one row per boundary particle, never gathered, through frame_id
 
-#: How build_table gathers (module docstring); TWINSPH_GATHER picks one, 'auto' by default.
+#: How build_table gathers (module docstring): 'auto' picks by size; the tests set GATHER to
+#: each mode to hold their results equal.
 GATHER_MODES = ("auto", "double", "scratch")
+GATHER = "auto"
 #: 'auto' gathers through the scratch buffer from this many particles up.
 SCRATCH_FROM = 2_000_000
 #: The scratch buffer's regions start at multiples of this [bytes] (aligned rows).
@@ -61,10 +62,10 @@ SCRATCH_ALIGN = 256
 
 
 def gather_mode(n: int) -> str:
-    """'double' or 'scratch' for a scene of n particles (TWINSPH_GATHER, default 'auto')."""
-    mode = os.environ.get("TWINSPH_GATHER", "auto")
+    """'double' or 'scratch' for a scene of n particles (GATHER, 'auto': by size)."""
+    mode = GATHER
     if mode not in GATHER_MODES:
-        raise ValueError(f"TWINSPH_GATHER={mode!r} is not valid: expected one of {GATHER_MODES}")
+        raise ValueError(f"GATHER={mode!r} is not valid: expected one of {GATHER_MODES}")
     if mode == "auto":
         return "scratch" if n >= SCRATCH_FROM else "double"
     return mode

@@ -128,18 +128,18 @@ def test_scratch_groups_hold_every_gathered_array_once_within_the_scratch(dim, i
     assert len(groups) < len(gathered)
 
 
-def test_gather_mode_follows_the_scene_size_and_the_environment(monkeypatch):
+def test_gather_mode_follows_the_scene_size(monkeypatch):
+    from twinsph.gpu import layout
     from twinsph.gpu.layout import SCRATCH_FROM
 
-    monkeypatch.delenv("TWINSPH_GATHER", raising=False)
     assert gather_mode(SCRATCH_FROM - 1) == "double"
     assert gather_mode(SCRATCH_FROM) == "scratch"
-    monkeypatch.setenv("TWINSPH_GATHER", "scratch")
+    monkeypatch.setattr(layout, "GATHER", "scratch")
     assert gather_mode(10) == "scratch"
-    monkeypatch.setenv("TWINSPH_GATHER", "double")
+    monkeypatch.setattr(layout, "GATHER", "double")
     assert gather_mode(10**9) == "double"
-    monkeypatch.setenv("TWINSPH_GATHER", "triple")
-    with pytest.raises(ValueError, match="TWINSPH_GATHER='triple'"):
+    monkeypatch.setattr(layout, "GATHER", "triple")
+    with pytest.raises(ValueError, match="GATHER='triple'"):
         gather_mode(10)
 
 

@@ -460,12 +460,13 @@ def test_scratch_gather_gives_the_bits_of_the_double_buffered_gather(monkeypatch
     """Gathering through one scratch buffer (gpu/layout.py, 'scratch') instead of into a
     second buffer of every array moves the same bytes to the same rows: runs agree to the
     bit, storage order and rates included, and the scratch layout holds fewer bytes."""
+    from twinsph.gpu import layout
     from twinsph.gpu.layout import bytes_per_particle
 
     monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
     runs = {}
     for mode in ("double", "scratch"):
-        monkeypatch.setenv("TWINSPH_GATHER", mode)
+        monkeypatch.setattr(layout, "GATHER", mode)
         scene = cases.get(name, dim, dx=0.0146 if dim == 3 else 0.0073, **settings)
         sim = Simulation(scene, backend="gpu", precision="float32")
         assert sim.backend.gather == sim.backend.particles.gather == mode
@@ -522,13 +523,14 @@ def test_device_arrays_after_set_up_are_what_the_layout_counts(monkeypatch, gath
     (the few small arrays beside them, CuPy's rounding of each allocation)."""
     import cupy
 
+    from twinsph.gpu import layout
     from twinsph.gpu.layout import (
         BYTES_PER_CELL,
         bytes_per_boundary_particle,
         bytes_per_particle,
     )
 
-    monkeypatch.setenv("TWINSPH_GATHER", gather)
+    monkeypatch.setattr(layout, "GATHER", gather)
     pool = cupy.get_default_memory_pool()
     pool.free_all_blocks()
     before = pool.used_bytes()
