@@ -4,7 +4,7 @@
 
 Each row times `Simulation.run` over a fixed number of steps of a 2D dam break (float32),
 after a warm-up run of the same scene has compiled every kernel, once with step graphs
-(gpu/graph.py) and once with TWINSPH_CUDA_GRAPHS=0, side by side in one process; the
+(gpu/graph.py) and once without (Simulation(cuda_graphs=...)), side by side in one process; the
 median of three timed runs, the device synchronised before the clock stops. Writes
 graph_speed.json (card, date, command, commit).
 """
@@ -28,11 +28,11 @@ def timed_run(n_fluid: float, graphs: bool, steps: int) -> dict:
 
     from twinsph import Simulation, cases
 
-    os.environ["TWINSPH_CUDA_GRAPHS"] = "1" if graphs else "0"
     dx = COLUMN * (2.0 / n_fluid) ** 0.5
     samples = []
     for _ in range(4):  # the first compiles and warms up; three are timed
-        sim = Simulation(cases.get("dam-break", 2, dx=dx), backend="gpu", precision="float32")
+        sim = Simulation(cases.get("dam-break", 2, dx=dx), backend="gpu", precision="float32",
+                         cuda_graphs=graphs)
         sim.run(1e9, max_steps=60, progress=False)  # past the capture
         cupy.cuda.Device().synchronize()
         start = time.perf_counter()

@@ -53,9 +53,11 @@ class GpuBackend:
     fault_time_step_calls = None  # set by `check` when it finds a fault
 
     def __init__(self, particles: Particles, bodies: Bodies, params: Parameters,
-                 plan: StagePlan, domain, precision: str | None = None) -> None:
+                 plan: StagePlan, domain, precision: str | None = None,
+                 cuda_graphs: bool = False) -> None:
         import cupy
 
+        self.cuda_graphs = bool(cuda_graphs)
         precision = "float32" if precision is None else precision
         if precision not in PRECISIONS:
             raise ValueError(
@@ -266,7 +268,7 @@ class GpuBackend:
     # ------------------------------------------------------------------ the driver's view
     def step_graph(self):
         """A StepGraph for the driver to capture its steps into (gpu/graph.py), or None where
-        graphs are off (the default; TWINSPH_CUDA_GRAPHS=1 turns them on) or would gain
+        graphs are off (the default; Simulation(cuda_graphs=True) turns them on) or would gain
         nothing (large scenes)."""
         from .graph import StepGraph, graphs_enabled
 
@@ -274,7 +276,8 @@ class GpuBackend:
             return None
         if self.particles.has("x_built"):  # whether a step sorts is the host's call
             return None
-        return StepGraph(self.particles) if graphs_enabled(self.particles.n) else None
+        return (StepGraph(self.particles)
+                if graphs_enabled(self.particles.n, self.cuda_graphs) else None)
 
     def clock(self, t: float):
         """The simulated-time handle the driver advances: a () float64 device array."""

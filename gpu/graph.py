@@ -23,7 +23,6 @@ stage timers, buffer roles, handles) is put back afterwards; the caller then lau
 
 from __future__ import annotations
 
-import os
 import warnings
 
 #: At and above this many particles a step's kernels outlast the host's launch time, so a
@@ -32,12 +31,14 @@ GRAPH_MAX_PARTICLES = 500_000
 STEPS_PER_GRAPH = 2
 
 
-def graphs_enabled(n_particles: int) -> bool:
-    """Graphs only where asked for (TWINSPH_CUDA_GRAPHS=1) and below GRAPH_MAX_PARTICLES.
+def graphs_enabled(n_particles: int, asked: bool) -> bool:
+    """Graphs only where asked for (Simulation(cuda_graphs=True)) and below
+    GRAPH_MAX_PARTICLES.
 
-    Off by default: they gained 8-11% on an H100 (docs/decisions.md, *CUDA graphs*), and the version
-    measured there read a stale clock and dt after eager steps (fixed in `launch`)."""
-    return os.environ.get("TWINSPH_CUDA_GRAPHS", "0") == "1" and n_particles < GRAPH_MAX_PARTICLES
+    Off by default: they gained 8-11% on an H100 (docs/decisions.md, *CUDA graphs*), and
+    the version measured there read a stale clock and dt after eager steps (fixed in
+    `launch`)."""
+    return asked and n_particles < GRAPH_MAX_PARTICLES
 
 
 class StepGraph:

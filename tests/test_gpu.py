@@ -463,12 +463,11 @@ def test_scratch_gather_gives_the_bits_of_the_double_buffered_gather(monkeypatch
     from twinsph.gpu import layout
     from twinsph.gpu.layout import bytes_per_particle
 
-    monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
     runs = {}
     for mode in ("double", "scratch"):
         monkeypatch.setattr(layout, "GATHER", mode)
         scene = cases.get(name, dim, dx=0.0146 if dim == 3 else 0.0073, **settings)
-        sim = Simulation(scene, backend="gpu", precision="float32")
+        sim = Simulation(scene, backend="gpu", precision="float32", cuda_graphs=graphs == "1")
         assert sim.backend.gather == sim.backend.particles.gather == mode
         sim.run(1e9, max_steps=101, progress=False)  # odd: the double buffers end swapped
         particles, bodies = sim.backend.state()
@@ -652,13 +651,13 @@ GRAPH_RUNS = [
                          ids=[f"{r[0]}-{r[1]}d" + ("-pc" if "integrator" in r[2] else "")
                               for r in GRAPH_RUNS])
 @pytest.mark.card
-def test_cuda_graph_replays_equal_eager_steps(monkeypatch, name, dim, params):
+def test_cuda_graph_replays_equal_eager_steps(name, dim, params):
     """Steps replayed from a captured CUDA graph (gpu/graph.py) give the bits of the same
     steps launched one by one, and the step count, clock and dt agree."""
     runs = {}
     for graphs in ("1", "0"):
-        monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
-        sim = Simulation(cases.get(name, dim, **params), backend="gpu", precision="float32")
+        sim = Simulation(cases.get(name, dim, **params), backend="gpu", precision="float32",
+                         cuda_graphs=graphs == "1")
         sim.run(1e9, max_steps=157, progress=False)  # odd: eager steps between replays too
         particles, bodies = sim.backend.state()
         runs[graphs] = (sim, particles, bodies)
@@ -674,15 +673,14 @@ def test_cuda_graph_replays_equal_eager_steps(monkeypatch, name, dim, params):
 
 
 @pytest.mark.card
-def test_cuda_graph_replays_mixed_with_eager_steps_equal_eager_steps(monkeypatch):
+def test_cuda_graph_replays_mixed_with_eager_steps_equal_eager_steps():
     """Sampling, output and odd step counts put eager steps between replays: the replays
     then go on from the clock and dt those steps left (not from the last replay's)."""
     counts = [50, 3, 1, 2, 5, 4, 1, 1, 7, 2, 3, 6, 1]
     runs = {}
     for graphs in ("1", "0"):
-        monkeypatch.setenv("TWINSPH_CUDA_GRAPHS", graphs)
         sim = Simulation(cases.get("dam-break-body", 2, dx=0.0073, body_position_x=0.2),
-                         backend="gpu", precision="float32")
+                         backend="gpu", precision="float32", cuda_graphs=graphs == "1")
         for count in counts:
             sim._advance(count)
             sim._read_clock()

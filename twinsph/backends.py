@@ -44,11 +44,13 @@ def resolve_backend(name: str) -> tuple[str, str]:
     return "reference", f"auto: no GPU ({detail})"
 
 
-def make_backend(name: str, particles, bodies, params, plan, domain, precision=None):
+def make_backend(name: str, particles, bodies, params, plan, domain, precision=None,
+                 cuda_graphs: bool = False):
+    """The backend `name` for these particles (`cuda_graphs`: the GPU's step graphs)."""
     if name == "gpu":
         from twinsph.gpu.backend import GpuBackend
 
-        return GpuBackend(particles, bodies, params, plan, domain, precision)
+        return GpuBackend(particles, bodies, params, plan, domain, precision, cuda_graphs)
     if name == "parallel":
         from twinsph.cpu.backend import ParallelBackend
 

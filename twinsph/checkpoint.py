@@ -119,8 +119,6 @@ def write_checkpoint(path: Path, sim, case: str | None = None,
     (the case that built the scene, as the CLI gives them) go into the header."""
     from .output import git_commit, versions
 
-    if not hasattr(sim.backend, "restart_state"):
-        raise ValueError(f"backend={sim.backend_name!r} cannot write checkpoints yet")
     particles, bodies = sim.backend.state()
     arrays = {f"particles.{f.name}": getattr(particles, f.name) for f in fields(particles)}
     arrays |= {f"bodies.{f.name}": getattr(bodies, f.name) for f in fields(bodies)}

@@ -84,7 +84,10 @@ class Simulation:
 
     stopped_between_steps = False  # set when Ctrl-C stopped `run` at a step's end
 
-    def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None):
+    def __init__(self, scene: Scene, backend: str = "auto", precision: str | None = None,
+                 cuda_graphs: bool = False):
+        """`cuda_graphs`: on the GPU, replay the steps of scenes under 5e5 particles from
+        captured CUDA graphs (gpu/graph.py; 8-11% faster on small scenes, the same bits)."""
         if not isinstance(scene, Scene):
             raise ValueError(f"scene={scene!r} is not valid: expected a twinsph.Scene "
                              "(a shipped case: twinsph.cases.get(name))")
@@ -101,7 +104,8 @@ class Simulation:
         particles, bodies = build_particles(scene, params)
         domain = default_domain(particles, params)
         _validate_layout(particles, params, domain)
-        self._setup(params, particles, bodies, domain, backend, precision, resolved)
+        self._setup(params, particles, bodies, domain, backend, precision, resolved,
+                    cuda_graphs)
         self.steps = 0
         self._step_graph = None  # set on the first _advance (False: the backend has none)
         self._first_backend_step, self._setup_time_steps = 0, 1  # for fault step numbers
@@ -114,13 +118,13 @@ class Simulation:
         self._check()
 
     def _setup(self, params, particles, bodies, domain, backend, precision,
-               resolved=None) -> None:
+               resolved=None, cuda_graphs: bool = False) -> None:
         self.params = params
         self.domain = domain
         self.plan = make_plan(params, particles)
         self.backend_name, self.backend_reason = resolved or resolve_backend(backend)
         self.backend = make_backend(self.backend_name, particles, bodies, params, self.plan,
-                                    domain, precision)
+                                    domain, precision, cuda_graphs=cuda_graphs)
         self.particle_counts = {
             "total": particles.n,
             "fluid": particles.count(FLUID),
@@ -166,7 +170,7 @@ class Simulation:
 
     @classmethod
     def from_checkpoint(cls, path, backend: str | None = None,
-                        precision: str | None = None) -> Simulation:
+                        precision: str | None = None, cuda_graphs: bool = False) -> Simulation:
         """The run saved at `path` (twinsph.checkpoint), ready to go on; by default on the
         backend and in the precision it was saved from (bit-identical continuation there)."""
         from .checkpoint import read_checkpoint
@@ -177,10 +181,7 @@ class Simulation:
         sim.scene = saved["scene"]  # None for a checkpoint written without its scene
         sim._setup(saved["params"], saved["particles"], saved["bodies"],
                    tuple(np.asarray(b) for b in meta["domain"]), backend or meta["backend"],
-                   precision or meta["precision"])
-        if not hasattr(sim.backend, "restore"):
-            raise ValueError(f"backend={sim.backend_name!r} cannot restart from a checkpoint "
-                             "yet: use backend='reference'")
+                   precision or meta["precision"], cuda_graphs=cuda_graphs)
         sim.backend.restore(saved["backend"])
         sim.steps = int(meta["steps"])
         sim._step_graph = None
@@ -260,8 +261,7 @@ class Simulation:
         eager, so that every kernel is compiled before a graph is captured."""
         graph = self._step_graph
         if graph is None:
-            make = getattr(self.backend, "step_graph", None)
-            self._step_graph = graph = (make() if make is not None else None) or False
+            self._step_graph = graph = self.backend.step_graph() or False
             for _ in range(count):
                 self.step()
             return
@@ -292,7 +292,7 @@ class Simulation:
         if code == NO_FAULT:
             return
         step, detail = self.steps, ""
-        calls = getattr(self.backend, "fault_time_step_calls", None)
+        calls = self.backend.fault_time_step_calls
         if calls is not None:  # the GPU's record says which step; the host read it later
             # the step that ended with time_step call number calls + 1 (set-up makes one)
             step = self._first_backend_step + calls - self._setup_time_steps + 1
@@ -378,7 +378,7 @@ class Simulation:
             steps=self.steps, t=self.t, wall_time=wall_time,
             stage_times=stage_times, plan=self.plan, params=self.params,
             backend=self.backend_name, precision=self.backend.precision,
-            device=self.backend.device, lost=getattr(self.backend, "lost", 0),
+            device=self.backend.device, lost=self.backend.lost,
             particle_counts=dict(self.particle_counts), out=out,
             steps_run=self.steps if steps_run is None else steps_run,
             compile_time=compile_time,
@@ -455,6 +455,7 @@ def simulate(
     vtk: bool = False,
     surface: bool = False,
     allow_long: bool = False,
+    cuda_graphs: bool = False,
 ) -> SimulationResult:
     """Run `scene` to `t_end` seconds on `backend` ('auto', 'reference', 'gpu').
 
@@ -474,7 +475,7 @@ def simulate(
     Before any work (twinsph.estimate): a scene that cannot fit the host's (or the
     device's) memory is refused, and so is a run of more than 1e8 steps unless
     `allow_long`; an output folder that cannot be written raises OSError naming it.
-    Returns a `SimulationResult`.
+    `cuda_graphs`: see `Simulation`. Returns a `SimulationResult`.
     """
     from .checkpoint import check_restart, read_checkpoint
     from .output import RunWriter, check_output_folder
@@ -487,7 +488,7 @@ def simulate(
     if restart is not None:
         check_restart(read_checkpoint(restart), restart, scene=scene, case=case)
         sim = Simulation.from_checkpoint(restart, backend=None if backend == "auto" else backend,
-                                         precision=precision)
+                                         precision=precision, cuda_graphs=cuda_graphs)
         if case is None and sim.restarted_from["case"] is not None:
             case, case_params = sim.saved_case
     elif scene is None:
@@ -498,7 +499,7 @@ def simulate(
     else:
         estimate = estimate_run(scene, t_end, resolve_backend(backend)[0], precision)
         check_estimate(estimate, allow_long=allow_long, max_steps=max_steps)
-        sim = Simulation(scene, backend=backend, precision=precision)
+        sim = Simulation(scene, backend=backend, precision=precision, cuda_graphs=cuda_graphs)
     if restart is not None and not allow_long:
         steps_left = math.ceil(max(0.0, t_end - sim.t) / sim.dt) if sim.dt > 0 else 0
         if max_steps is not None:

@@ -91,13 +91,9 @@ def _jsonable(value):
 
 
 def surface_flags(backend) -> np.ndarray:
-    """Free-surface flags (N,) int8, scene order, of a backend's current state: the
-    `find_surface` stage of the backend's own package (twinsph.reference.surface,
-    twinsph.gpu.surface), run only when pictures are asked for."""
-    import importlib
-
-    module = importlib.import_module(f"twinsph.{backend.name}.surface")
-    return module.surface_of_backend(backend)
+    """Free-surface flags (N,) int8, scene order, of a backend's current state (its
+    `find_surface` stage, run only when pictures are asked for)."""
+    return backend.find_surface()
 
 
 class RunWriter:
@@ -119,10 +115,6 @@ class RunWriter:
         if checkpoint_interval is not None and not checkpoint_interval > 0:
             raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid: "
                              "expected > 0 s")
-        if checkpoint_interval is not None and not hasattr(sim.backend, "restart_state"):
-            raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid on "
-                             f"backend={sim.backend_name!r}: it cannot write checkpoints yet "
-                             "(the reference can)")
         self.checkpoint_interval = checkpoint_interval
         self.next_checkpoint = sim.t + (checkpoint_interval or np.inf)
         self.vtk = vtk  # a .vtu beside each snapshot, and snapshots.pvd (twinsph.paraview)
@@ -244,7 +236,7 @@ class RunWriter:
             "precision": sim.backend.precision,
             "device": sim.backend.device,
             "particle_counts": sim.particle_counts,
-            "particles_lost": getattr(sim.backend, "lost", 0),
+            "particles_lost": sim.backend.lost,
             "steps": sim.steps,
             "steps_this_run": steps_run,
             "simulated_time": sim.t,

@@ -50,7 +50,7 @@ class Recorder:
         if self.gauges is not None:
             particles, _ = sim.backend.state()
             self.gauge_rows.append(self.gauges.sample(sim.t, particles, sim.params,
-                                                      getattr(sim.backend, "lost", 0)))
+                                                      sim.backend.lost))
         if sim.plan.has_bodies:
             bd = sim.backend.bodies_state()
             self.body_rows.append({
