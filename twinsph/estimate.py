@@ -30,7 +30,7 @@ from .scene import Parameters, Scene
 #: Host bytes per particle of the reference backend's own arrays (its copy of the particles
 #: and bodies, rates, table links, integrator state), counted from a built backend of the
 #: 2D and 3D dam break (330-336 and 430-438 B); the parallel backend's are within 3%.
-REFERENCE_BYTES_PER_PARTICLE = {2: 340, 3: 440}
+REFERENCE_BYTES_PER_PARTICLE = {2: 311, 3: 414}
 #: Host bytes per cell of the reference's table (head, int64).
 REFERENCE_BYTES_PER_CELL = 8
 #: Measured ns per particle-step (low, high) by backend and dimension: the reference on one
