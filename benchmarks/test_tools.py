@@ -57,7 +57,7 @@ def test_speedup_is_reference_time_over_gpu_time_at_the_same_n():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_floor_neighbour_counts_match_the_brute_force_pairs(dim):
-    scene = dam_break(2e3 if dim == 2 else 4e3, dim)
+    scene = dam_break(2e3 if dim == 2 else 1e3, dim)  # 3D: 6009 particles, 36e6 pairs
     params = scene.resolve()
     pt, _ = build_particles(scene, params)
     lo, hi = default_domain(pt, params)

@@ -67,6 +67,33 @@ def test_kinetic_energy_of_the_taylor_green_vortex():
     assert kinetic_energy(particles) == pytest.approx(1000 * 1.0 * 1.0 / 4, rel=1e-9)
 
 
+def test_a_run_samples_its_gauges_and_writes_them_to_gauges_csv(tmp_path):
+    """A short run of the still tank (0.05 s): every sample row is what the gauges read from
+    the particles, the first one at t = 0 from the built particles; gauges.csv holds the same
+    table under the gauges' column names; the probe starts at the hydrostatic pressure (within
+    1% of rho0 g H) and stays in the water, and the column stays at its depth within dx."""
+    scene = cases.get("hydrostatic", dim=2, water_depth=0.4, dx=0.02)
+    params = scene.resolve()
+    gauges = Gauges(pressure_points=[(0.2, 0.1)], height_at=[0.2])
+    result = twinsph.simulate(scene, backend="reference", t_end=0.05, progress=False,
+                              sample_interval=0.01, gauges=gauges, out=tmp_path)
+    names = gauges.columns()
+    assert list(result.gauges) == names
+    table = np.column_stack([result.gauges[name] for name in names])
+    assert table.shape[0] >= 5 and table[0, 0] == 0.0 and table[-1, 0] == result.t
+    particles, _ = build_particles(scene, params)
+    np.testing.assert_allclose(table[0], gauges.sample(0.0, particles, params, 0), rtol=1e-12)
+    written = np.loadtxt(tmp_path / "gauges.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(written, table, rtol=1e-15)
+    header = (tmp_path / "gauges.csv").read_text().splitlines()[0]
+    assert header == ",".join(names)
+    probe = result.gauges["p(0.2, 0.1) [Pa]"]
+    assert abs(probe[0] - 1000 * G * 0.3) < 0.01 * 1000 * G * 0.4, probe
+    assert np.all(np.isfinite(probe)), probe
+    np.testing.assert_allclose(result.gauges["height at x=0.2 [m]"], 0.4, atol=0.02)
+
+
+@pytest.mark.slow
 def test_force_on_a_body_held_still_in_still_water_is_its_buoyancy():
     """A fixed disc (R = 0.06 m) under 0.2 m of water: the mean hydrodynamic force over the
     last 0.2 s is upward and within 15% of rho0 g pi (R + dx)^2. The repulsive force keeps

@@ -1,6 +1,7 @@
 """Whole runs of the reference against experiment and analytic solutions (issue 2).
 
-Each run is small enough for CI on two cores; sizes and times are stated per test.
+Sizes and times are stated per test. The dam break runs in seconds and stays in the default
+test command; the other runs take 0.5-4 minutes each on two cores and are marked `slow`.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ def _water_entry(body_density: float, t_end: float):
                                          body_density=body_density)
 
 
+@pytest.mark.slow
 def test_heavy_ball_sinks_and_rests_on_the_floor():
     """body_density 2000 (dx = D/10, 2 s): the ball reaches the floor and stays there, its
     lowest point within 2h of the floor over the last half second, never through the wall
@@ -55,6 +57,7 @@ def test_heavy_ball_sinks_and_rests_on_the_floor():
     assert lowest.min() > -p["dx"], f"through the wall layer: {lowest.min():.4f} m"
 
 
+@pytest.mark.slow
 def test_light_ball_comes_back_up_and_floats():
     """body_density 300 (dx = D/10, 1 s): the ball's centre stays above the still water level
     over the last half of the run (Archimedes: 0.16 D above) and it never leaves the tank."""
@@ -67,6 +70,7 @@ def test_light_ball_comes_back_up_and_floats():
     assert centre[:, 1].min() - radius > -p["dx"]
 
 
+@pytest.mark.slow
 def test_taylor_green_decay_rate_within_10_percent():
     """50 x 50, Re = 100: the decay rate of max|u| fitted over 0.1 <= t <= 1 s is within 10%
     of the analytic 8 pi^2 / Re (FORMULAS.md 9)."""
@@ -108,6 +112,7 @@ def _hydrostatic_tank_at_2s(**scheme):
     return errors, result.lost, speed / np.sqrt(G * depth)
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
     "Monaghan (2005) repulsive walls with continuity density: the pressure gradient next to "
     "a wall is cut by the kernel and the wall force is normal only, so the wall force carries "
@@ -125,6 +130,7 @@ def test_hydrostatic_tank_pressure_and_stillness():
     assert speed <= 0.02, f"max speed {speed:.4f} sqrt(gH)"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("integrator", ["verlet", "verlet-dualsphysics"])
 def test_hydrostatic_tank_with_dynamic_boundary_particles_is_still_and_hydrostatic(integrator):
     """The test above with dynamic boundary particles (boundary='dbc', Crespo et al. 2007)
