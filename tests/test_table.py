@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from twinsph.grid import MAX_CELLS_PER_SUPPORT, stencil_reach
@@ -293,12 +294,18 @@ def test_neighbour_cells_are_the_cells_around_wrapped_on_periodic_axes(dim, cell
     support=st.floats(min_value=1e-4, max_value=10.0),
     periodic=st.booleans(),
 )
+# three cells of edge support, whose length rounds to just below 3 edges
+@example(cells_per_support=1, length_over_support=3.0, support=1.3400781496404615,
+         periodic=True)
 def test_stencil_reach_recovers_cells_per_support(cells_per_support, length_over_support,
                                                    support, periodic):
     """The reach each backend derives from a grid (twinsph/grid.py stencil_reach) is the
     cells_per_support it was made with, on free and on periodic axes of any length."""
     length = length_over_support * support
-    if periodic and length / (support / cells_per_support) < 2 * cells_per_support + 1:
+    # whole cells on the axis, with make_grid's 1e-12 allowance for lengths that are a
+    # multiple of the cell edge up to rounding (3.0 * support / support = 2.9999999999999996)
+    cells = math.floor(length / (support / cells_per_support) + 1e-12)
+    if periodic and cells < 2 * cells_per_support + 1:
         with pytest.raises(ValueError, match="periodic axis 0"):
             make_grid([0.0, 0.0], [length, length], support, (0,), cells_per_support)
         return
