@@ -163,10 +163,12 @@ def test_particle_outside_the_given_domain_is_refused_naming_it():
 # ------------------------------------------------------------------ derived defaults
 @pytest.mark.parametrize("gravity", [None, (0.0, -2.0), (1.0, -3.0)])
 def test_c0_defaults_to_ten_times_the_dam_break_speed_of_the_column(gravity):
-    height = 0.3
+    width, height = 0.5, 0.3
     scene = Scene(2, 0.01) if gravity is None else Scene(2, 0.01, gravity=gravity)
-    scene.add_fluid_box((0.1, 0.05), (0.6, 0.05 + height))
+    scene.add_fluid_box((0.1, 0.05), (0.1 + width, 0.05 + height))
     g = 9.81 if gravity is None else math.hypot(*gravity)
+    if gravity is not None:  # H is the column's extent along the gravity vector
+        height = (width * abs(gravity[0]) + height * abs(gravity[1])) / g
     params = scene.resolve()
     assert params.c0 == pytest.approx(10.0 * math.sqrt(2.0 * g * height), rel=1e-12)
     assert "c0" in params.derived

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .particles import BODY, FLUID, WALL, Bodies, Particles
-from .scene import Parameters, Scene, body_volume
+from .scene import Parameters, Scene, body_volume, up_direction
 
 
 @dataclass
@@ -48,10 +48,8 @@ class Surface:
 
 def lattice_points(lo, hi, dx: float) -> np.ndarray:
     """Cell-centred lattice of spacing dx in the box [lo, hi]: (n, d)."""
-    axes = []
-    for a, b in zip(lo, hi, strict=True):
-        count = max(1, int(round((b - a) / dx)))
-        axes.append(a + (np.arange(count) + 0.5) * dx)
+    axes = [a + (np.arange(count) + 0.5) * dx
+            for a, count in zip(lo, lattice_counts(lo, hi, dx), strict=True)]
     grids = np.meshgrid(*axes, indexing="ij")
     return np.stack([g.ravel() for g in grids], axis=1)
 
@@ -91,8 +89,10 @@ def _unit(axis: int, dim: int, sign: float = 1.0) -> np.ndarray:
     return e
 
 
-def box_faces(lo, hi, dx: float, inward: bool, open_top: bool) -> Surface:
-    """Faces of the box [lo, hi]: normals inward (tank) or outward (body); y is vertical."""
+def box_faces(lo, hi, dx: float, inward: bool, open_top: bool,
+              up: tuple[int, int] = (1, 1)) -> Surface:
+    """Faces of the box [lo, hi]: normals inward (tank) or outward (body). With `open_top`,
+    the face on the `up` = (axis, sign) side is left out (+y by default)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     dim = len(lo)
     size = hi - lo
@@ -101,7 +101,7 @@ def box_faces(lo, hi, dx: float, inward: bool, open_top: bool) -> Surface:
         others = [a for a in range(dim) if a != axis]
         edges = [_unit(a, dim) * size[a] for a in others]
         for side, plane in ((-1.0, lo[axis]), (1.0, hi[axis])):
-            if open_top and axis == 1 and side > 0:
+            if open_top and (axis, side) == (up[0], float(up[1])):
                 continue
             origin = lo.copy()
             origin[axis] = plane
@@ -180,6 +180,19 @@ def near_body(x: np.ndarray, spec, gap: float) -> np.ndarray:
     return np.all(np.abs(offset) < half, axis=1)
 
 
+def depth_below(top: float, x: np.ndarray, up: tuple[int, int]) -> np.ndarray:
+    """Depth [m] of the points x (n, d) below the level `top` of the up axis (up = (axis,
+    sign), from `Scene.up`)."""
+    axis, sign = up
+    return sign * (top - x[:, axis])
+
+
+def box_top(box, up: tuple[int, int]) -> float:
+    """The coordinate of the box's face on the up side (its free surface when hydrostatic)."""
+    axis, sign = up
+    return box.hi[axis] if sign > 0 else box.lo[axis]
+
+
 def hydrostatic_density(params: Parameters, depth: np.ndarray) -> np.ndarray:
     """rho = rho0 [1 + rho0 |g| depth / B]^(1/gamma): inverse Tait EOS (FORMULAS.md 3)."""
     g = float(np.linalg.norm(params.gravity))
@@ -191,36 +204,38 @@ def tait_pressure(params: Parameters, rho: np.ndarray) -> np.ndarray:
     return params.B * ((rho / params.rho0) ** params.gamma - 1.0) + params.p_background
 
 
-def tank_layers(lo, hi, dx: float, layers: int) -> np.ndarray:
+def tank_layers(lo, hi, dx: float, layers: int, up: tuple[int, int] = (1, 1)) -> np.ndarray:
     """Dynamic boundary particles of the open-top tank [lo, hi]: the lattice lo + (i + 1/2)
-    dx continued `layers` spacings beyond its floor and side walls, up to its top."""
+    dx continued `layers` spacings beyond its floor and side walls, up to its top (the face
+    on the `up` = (axis, sign) side, +y by default)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    outer_lo, outer_hi = lo - layers * dx, hi + layers * dx
-    outer_hi[1] = hi[1]  # open top
+    outer_lo, outer_hi = _outer_box(lo, hi, layers * dx, up)
     x = lattice_points(outer_lo, outer_hi, dx)
     inside = np.all((x > lo) & (x < hi), axis=1)
     return x[~inside]
 
 
-def wall_densities(params: Parameters, x: np.ndarray, fluid_boxes, reach: float) -> np.ndarray:
+def wall_densities(params: Parameters, x: np.ndarray, fluid_boxes, reach: float,
+                   up: tuple[int, int] = (1, 1)) -> np.ndarray:
     """Densities of wall particles at x: that of still water at the depth below the top of
-    each hydrostatic fluid box over them (horizontally within `reach`, the walls' depth),
-    the deepest such; rho0 where none is."""
+    each hydrostatic fluid box over them (across the up axis within `reach`, the walls'
+    depth), the deepest such; rho0 where none is."""
     depth = np.zeros(len(x))
     for box in fluid_boxes:
         if not box.hydrostatic:
             continue
         over = np.ones(len(x), bool)
         for k in range(x.shape[1]):
-            if k != 1:
+            if k != up[0]:
                 over &= (x[:, k] >= box.lo[k] - reach) & (x[:, k] <= box.hi[k] + reach)
-        depth = np.where(over, np.maximum(depth, box.hi[1] - x[:, 1]), depth)
+        depth = np.where(over, np.maximum(depth, depth_below(box_top(box, up), x, up)), depth)
     return hydrostatic_density(params, np.clip(depth, 0.0, None))
 
 
 def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies]:
     """All particles of the scene in one set, fluid first, then walls, then bodies."""
     dim, dx = scene.dim, scene.dx
+    up = up_direction(params.gravity)
     m_fluid = params.rho0 * dx**dim
     xs, vs, rhos, ms, kinds, bids = [], [], [], [], [], []
     frames: list[Surface] = []
@@ -248,7 +263,7 @@ def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies
         x = x[keep]
         v = np.tile(box.velocity, (len(x), 1))
         if box.hydrostatic:
-            rho = hydrostatic_density(params, box.hi[1] - x[:, 1])
+            rho = hydrostatic_density(params, depth_below(box_top(box, up), x, up))
         else:
             rho = np.full(len(x), params.rho0)
         add(x, v, rho, m_fluid, FLUID, -1, no_frame(len(x)))
@@ -258,13 +273,13 @@ def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies
     for tank in scene.tanks:
         if params.boundary == "dbc":
             layers = math.ceil(params.support / dx - 1e-9)
-            x = tank_layers(tank.lo, tank.hi, dx, layers)
-            rho = wall_densities(params, x, scene.fluid_boxes, layers * dx)
+            x = tank_layers(tank.lo, tank.hi, dx, layers, up)
+            rho = wall_densities(params, x, scene.fluid_boxes, layers * dx, up)
             add(x, np.zeros((len(x), dim)), rho, m_fluid, WALL, -1, no_frame(len(x)))
             continue
-        lo, hi = np.asarray(tank.lo) - dx, np.asarray(tank.hi) + dx
-        hi[1] = tank.hi[1]  # the open top stays where it was asked for
-        walls = box_faces(lo, hi, dx, inward=True, open_top=True)
+        # the open top stays where it was asked for
+        lo, hi = _outer_box(np.asarray(tank.lo), np.asarray(tank.hi), dx, up)
+        walls = box_faces(lo, hi, dx, inward=True, open_top=True, up=up)
         n = len(walls.x)
         add(walls.x, np.zeros((n, dim)), np.full(n, params.rho0), m_fluid, WALL, -1, walls)
 
@@ -355,8 +370,433 @@ def default_domain(particles: Particles, params: Parameters) -> tuple[np.ndarray
     extent = np.maximum(hi - lo, params.dx)
     margin = 2 * params.support + 0.1 * extent
     lo, hi = lo - margin, hi + margin
-    hi[1] += 0.5 * extent[1]
+    axis, sign = up_direction(params.gravity)
+    if sign > 0:
+        hi[axis] += 0.5 * extent[axis]
+    else:
+        lo[axis] -= 0.5 * extent[axis]
     if params.domain is not None:
         given_lo, given_hi = (np.asarray(b, float) for b in params.domain)
         return given_lo, given_hi
     return lo, hi
+
+
+# ---------------------------------------------------------------------- checks before building
+# `Scene.resolve` calls `check_geometry` before anything is allocated, so that shapes in
+# conflict are refused by name instead of running. The rules (docs: the scene model):
+# - a fluid box's particles sit at lo + (i + 1/2) dx, round((hi - lo)/dx) along each axis,
+#   so a box may fill a tank flush up to its faces: its particles sit dx/2 inside them (less
+#   where the box is not a whole number of spacings across: as near as on the face), the
+#   walls dx beyond. When the scene has tanks, every fluid particle must lie inside a
+#   tank's walled faces or on them, never beyond (in a wall, below the floor, outside);
+#   above the open face is allowed (a drop falling in);
+# - fluid boxes may share faces, not volume (their particles would be duplicated); placed
+#   fluid particles must be at least dx/2 apart, and apart from the boxes and the bodies;
+# - a body must lie inside a tank's walled faces (touching one is allowed: resting on the
+#   floor), and bodies must not overlap one another;
+# - tanks, walls included, must not overlap or touch (their wall particles would coincide).
+AXES = "xyz"
+#: Slack of the geometric checks [in units of dx], for coordinates rounded by hand.
+TOLERANCE = 1e-6
+#: Lattice layers per axis beyond which a shape is refused outright (1e12: no memory holds
+#: it, and float64 can no longer count the layers exactly much beyond).
+MAX_LAYERS = 1e12
+
+
+def lattice_counts(lo, hi, dx: float) -> list[int]:
+    """Particles per axis of the lattice `lattice_points` puts in [lo, hi]."""
+    return [max(1, int(round((b - a) / dx))) for a, b in zip(lo, hi, strict=True)]
+
+
+def _outer_box(lo, hi, depth: float, up: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The box [lo - depth, hi + depth] of a tank with its walls, open on the `up` side."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    outer_lo, outer_hi = lo - depth, hi + depth
+    axis, sign = up
+    if sign > 0:
+        outer_hi[axis] = hi[axis]
+    else:
+        outer_lo[axis] = lo[axis]
+    return outer_lo, outer_hi
+
+
+def _fmt(point) -> str:
+    return "(" + ", ".join(f"{float(c):.6g}" for c in point) + ")"
+
+
+def _refuse(name: str, value, problem: str) -> ValueError:
+    return ValueError(f"{name}={value!r} is not valid: {problem}")
+
+
+def _layers(name: str, value, size: float, dx: float, axis: int) -> int:
+    layers = size / dx
+    if layers > MAX_LAYERS:
+        raise _refuse(name, value, f"it is {size:g} m along {AXES[axis]}, {layers:.3g} "
+                      f"spacings of dx = {dx:g} m: expected at most {MAX_LAYERS:g}")
+    return int(round(layers))
+
+
+def _face_name(tank: int, axis: int, side: int, up: tuple[int, int]) -> str:
+    if axis == up[0]:
+        return f"the floor of tank[{tank}]"
+    return f"the {'lower' if side < 0 else 'upper'} {AXES[axis]} wall of tank[{tank}]"
+
+
+def _tank_faces(tank, up):
+    """(axis, side, face coordinate) of the tank's walled faces."""
+    for axis in range(len(tank.lo)):
+        for side, face in ((-1, tank.lo[axis]), (1, tank.hi[axis])):
+            if (axis, side) != up:
+                yield axis, side, face
+
+
+def _containment(lo, hi, tanks, up, inset: float, tol: float):
+    """For points spanning [lo, hi] (extents (d,)): None if inside some tank, at least
+    `inset` inside each walled face; else (tank index, axis, side, face, how far beyond)
+    for the tank they miss least."""
+    best = None
+    for t, tank in enumerate(tanks):
+        misses = []
+        for axis, side, face in _tank_faces(tank, up):
+            reach = lo[axis] if side < 0 else hi[axis]
+            beyond = (face + inset - reach) if side < 0 else (reach - (face - inset))
+            if beyond > tol:
+                misses.append((beyond, axis, side, face))
+        if not misses:
+            return None
+        total = sum(m[0] for m in misses)
+        worst = max(misses)
+        if best is None or total < best[0]:
+            best = (total, t, worst[1], worst[2], worst[3], worst[0])
+    return best[1:]
+
+
+def _describe_miss(what: str, lo, hi, miss, tanks, up, wall_depth: float, dx: float,
+                   rule: str, into: str = "reaching into") -> str:
+    """Where points spanning [lo, hi] miss the tank `miss` names: outside it, below its
+    floor, or into one of its walls."""
+    t, axis, side, face, _ = miss
+    tank = tanks[t]
+    reach = lo[axis] if side < 0 else hi[axis]
+    far = hi[axis] if side < 0 else lo[axis]
+    wall_far = face - wall_depth if side < 0 else face + wall_depth
+    a = AXES[axis]
+    beyond_wall = (far < wall_far) if side < 0 else (far > wall_far)
+    inside = f"(its inside {_fmt(tank.lo)} .. {_fmt(tank.hi)})"
+    if beyond_wall and axis == up[0]:
+        where = f"below the floor of tank[{t}] {inside}"
+    elif beyond_wall or (far < face if side < 0 else far > face):
+        where = f"outside tank[{t}] {inside}"
+    else:
+        where = f"{into} {_face_name(t, axis, side, up)}"
+    wall = face - dx if side < 0 else face + dx
+    return (f"{what}, {where}: along {a} to {reach:.6g} m, beyond the face at {a} = "
+            f"{face:.6g} m (wall particles at {a} = {wall:.6g} m); {rule}")
+
+
+FLUID_RULE = ("expected fluid particles inside a tank's walled faces or on them (a box may "
+              "fill a tank up to its faces: its particles then sit about dx/2 inside, the "
+              "walls dx beyond)")
+BODY_RULE = "expected a body inside a tank's walled faces (touching one is allowed)"
+
+
+def check_geometry(scene: Scene, wall_depth: float) -> None:
+    """Refuse shapes in conflict, before any particle is made (the rules above).
+
+    `wall_depth` [m] is how far the tanks' wall particles reach beyond their faces (dx for
+    repulsive walls, the dynamic boundary particles' layers for 'dbc'). Raises ValueError
+    naming the objects (fluid_box[i], fluid_particles[i], tank[i], body[i]) and the overlap.
+    """
+    dx, dim = scene.dx, scene.dim
+    tol = TOLERANCE * dx
+    up = scene.up() if scene.tanks or any(b.hydrostatic for b in scene.fluid_boxes) else (1, 1)
+    tanks = scene.tanks
+    for t, tank in enumerate(tanks):
+        for axis in range(dim):
+            size = tank.hi[axis] - tank.lo[axis]
+            _layers(f"tank[{t}]", (tank.lo, tank.hi), size, dx, axis)
+            if size < dx - tol:
+                raise _refuse(f"tank[{t}]", (tank.lo, tank.hi),
+                              f"it is {size:g} m along {AXES[axis]}: expected at least "
+                              f"dx = {dx:g} m inside")
+    outer = [_outer_box(tank.lo, tank.hi, wall_depth, up) for tank in tanks]
+    for i in range(len(tanks)):
+        for j in range(i + 1, len(tanks)):
+            lo = np.maximum(outer[i][0], outer[j][0])
+            hi = np.minimum(outer[i][1], outer[j][1])
+            if np.all(hi - lo > -tol):
+                raise _refuse(f"tank[{j}]", (tanks[j].lo, tanks[j].hi),
+                              f"it overlaps tank[{i}] ({_fmt(tanks[i].lo)} .. "
+                              f"{_fmt(tanks[i].hi)}), walls included, over {_fmt(lo)} .. "
+                              f"{_fmt(hi)}: expected tanks apart, their walls not touching")
+
+    # fluid boxes: their lattices' extents
+    lattices = []
+    for i, box in enumerate(scene.fluid_boxes):
+        name, value = f"fluid_box[{i}]", (box.lo, box.hi)
+        counts = []
+        for axis in range(dim):
+            size = box.hi[axis] - box.lo[axis]
+            count = _layers(name, value, size, dx, axis)
+            if count == 0:
+                raise _refuse(name, value, f"it is {size:g} m along {AXES[axis]}, less than "
+                              f"dx/2 = {0.5 * dx:g} m: it holds no layer of particles; "
+                              "expected a box at least dx/2 across, or a smaller dx")
+            counts.append(count)
+        lo = np.asarray(box.lo)
+        first = lo + 0.5 * dx
+        last = lo + (np.asarray(counts) - 0.5) * dx
+        cells_hi = lo + np.asarray(counts) * dx
+        lattices.append((name, value, first, last, lo, cells_hi))
+    for i, (name_i, value_i, _, _, lo_i, hi_i) in enumerate(lattices):
+        for name_j, value_j, _, _, lo_j, hi_j in lattices[i + 1:]:
+            lo = np.maximum(lo_i, lo_j)
+            hi = np.minimum(hi_i, hi_j)
+            if np.all(hi - lo > tol):
+                raise _refuse(name_j, value_j, f"it overlaps {name_i} {value_i!r} over "
+                              f"{_fmt(lo)} .. {_fmt(hi)}: their particles would be there "
+                              "twice; expected fluid boxes that share at most a face")
+    if tanks:
+        for name, value, first, last, _, _ in lattices:
+            miss = _containment(first, last, tanks, up, 0.0, tol)
+            if miss is not None:
+                what = "its particles span " + _fmt(first) + " .. " + _fmt(last)
+                raise _refuse(name, value, _describe_miss(what, first, last, miss, tanks, up,
+                                                          wall_depth, dx, FLUID_RULE))
+    _check_fluid_particles(scene, lattices, tanks, up, wall_depth, tol)
+    _check_bodies(scene, tanks, up, wall_depth, tol)
+
+
+def body_extent(spec) -> tuple[np.ndarray, np.ndarray]:
+    """The axis-aligned box [lo, hi] of a body's solid shape at its start [m]."""
+    centre = np.asarray(spec.center, float)
+    half = spec.size[0] if spec.shape in ("circle", "sphere") else 0.5 * np.asarray(spec.size)
+    return centre - half, centre + half
+
+
+def _bodies_overlap(a, b, tol: float) -> bool:
+    round_a, round_b = (s.shape in ("circle", "sphere") for s in (a, b))
+    ca, cb = np.asarray(a.center, float), np.asarray(b.center, float)
+    if round_a and round_b:
+        return float(np.linalg.norm(ca - cb)) < a.size[0] + b.size[0] - tol
+    if not round_a and not round_b:
+        lo_a, hi_a = body_extent(a)
+        lo_b, hi_b = body_extent(b)
+        return bool(np.all(np.minimum(hi_a, hi_b) - np.maximum(lo_a, lo_b) > tol))
+    ball, box = (a, b) if round_a else (b, a)
+    lo, hi = body_extent(box)
+    nearest = np.clip(np.asarray(ball.center, float), lo, hi)
+    return float(np.linalg.norm(nearest - np.asarray(ball.center))) < ball.size[0] - tol
+
+
+def _describe_body(b: int, spec) -> tuple[str, tuple]:
+    size = spec.size[0] if spec.shape in ("circle", "sphere") else spec.size
+    return f"body[{b}]", (spec.shape, spec.center, size)
+
+
+def _check_bodies(scene: Scene, tanks, up, wall_depth: float, tol: float) -> None:
+    for b, spec in enumerate(scene.bodies):
+        name, value = _describe_body(b, spec)
+        lo, hi = body_extent(spec)
+        if tanks:
+            miss = _containment(lo, hi, tanks, up, 0.0, tol)
+            if miss is not None:
+                what = f"its solid spans {_fmt(lo)} .. {_fmt(hi)}"
+                raise _refuse(name, value, _describe_miss(what, lo, hi, miss, tanks, up,
+                                                          wall_depth, scene.dx, BODY_RULE,
+                                                          into="cutting"))
+        for a in range(b):
+            if _bodies_overlap(scene.bodies[a], spec, tol):
+                other = _describe_body(a, scene.bodies[a])
+                raise _refuse(name, value, f"it overlaps {other[0]} {other[1]!r}: expected "
+                              "bodies apart (touching is allowed)")
+
+
+def _check_fluid_particles(scene: Scene, lattices, tanks, up, wall_depth: float,
+                           tol: float) -> None:
+    dx = scene.dx
+    parts = [(i, part.x) for i, part in enumerate(scene.fluid_particles) if len(part.x)]
+    for i, x in parts:
+        name = f"fluid_particles[{i}]"
+        if tanks:
+            for row in range(len(x)):
+                miss = _containment(x[row], x[row], tanks, up, 0.0, tol)
+                if miss is not None:
+                    what = f"row {row} at {_fmt(x[row])}"
+                    raise _refuse(name, f"{len(x)} particles",
+                                  _describe_miss(what, x[row], x[row], miss, tanks, up,
+                                                 wall_depth, dx, FLUID_RULE))
+        for box_name, value, _, _, lo, hi in lattices:
+            inside = np.all((x > lo + tol) & (x < hi - tol), axis=1)
+            if inside.any():
+                row = int(np.flatnonzero(inside)[0])
+                raise _refuse(name, f"{len(x)} particles",
+                              f"row {row} at {_fmt(x[row])} lies inside {box_name} "
+                              f"{value!r}, whose lattice already fills that place; expected "
+                              "placed particles apart from the fluid boxes")
+        for b, spec in enumerate(scene.bodies):
+            near = near_body(x, spec, dx - tol)
+            if near.any():
+                row = int(np.flatnonzero(near)[0])
+                raise _refuse(name, f"{len(x)} particles",
+                              f"row {row} at {_fmt(x[row])} lies inside body[{b}] or within "
+                              f"dx = {dx:g} m of its surface; expected placed particles "
+                              "clear of the bodies (bodies displace fluid boxes only)")
+    if not parts:
+        return
+    x = np.concatenate([x for _, x in parts])
+    owner = np.concatenate([np.full(len(x), i) for i, x in parts])
+    row = np.concatenate([np.arange(len(x)) for _, x in parts])
+    pair = closest_pair_within(x, 0.5 * dx)
+    if pair is not None:
+        a, b = pair
+        distance = float(np.linalg.norm(x[a] - x[b]))
+        raise _refuse(f"fluid_particles[{owner[b]}]", f"{int((owner == owner[b]).sum())} "
+                      "particles", f"row {row[b]} at {_fmt(x[b])} is {distance:.3g} m from "
+                      f"fluid_particles[{owner[a]}] row {row[a]} at {_fmt(x[a])}; expected "
+                      f"particles at least dx/2 = {0.5 * dx:g} m apart (coincident particles "
+                      "have no pressure gradient between them)")
+
+
+def closest_pair_within(x: np.ndarray, radius: float) -> tuple[int, int] | None:
+    """A pair (a, b), a < b, of the points x (n, d) closer than `radius`, the one with the
+    lowest b then a; None if there is none. Cells of side `radius` hashed in sorted order,
+    so O(3^d n m) for at most m points in a cell."""
+    n, dim = x.shape
+    if n < 2:
+        return None
+    cell = np.floor((x - x.min(axis=0)) / radius).astype(np.int64)
+    dims = cell.max(axis=0) + 3
+    if float(np.prod(dims.astype(float))) > 2.0**62:  # too sparse to key: compare all
+        order = np.argsort(x[:, 0], kind="stable")
+        for s in range(1, n):
+            a, b = order[:-s], order[s:]
+            near = np.abs(x[b, 0] - x[a, 0]) < radius
+            if not near.any():
+                return None
+            close = near & (np.linalg.norm(x[b] - x[a], axis=1) < radius)
+            if close.any():
+                k = np.flatnonzero(close)
+                pairs = np.sort(np.stack([a[k], b[k]], axis=1), axis=1)
+                best = np.lexsort((pairs[:, 0], pairs[:, 1]))[0]
+                return int(pairs[best, 0]), int(pairs[best, 1])
+        return None
+    key = np.ravel_multi_index(tuple((cell + 1).T), tuple(dims))
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    start = np.searchsorted(sorted_key, sorted_key, side="left")
+    most = int((np.searchsorted(sorted_key, sorted_key, side="right") - start).max())
+    found = []
+    for offset in np.ndindex(*(3,) * dim):
+        shift = np.ravel_multi_index(tuple(np.asarray(offset)), tuple(dims)) - \
+            np.ravel_multi_index((1,) * dim, tuple(dims))
+        target = key + shift
+        lo = np.searchsorted(sorted_key, target, side="left")
+        hi = np.searchsorted(sorted_key, target, side="right")
+        for m in range(most):
+            has = lo + m < hi
+            if not has.any():
+                break
+            a = np.flatnonzero(has)
+            b = order[lo[a] + m]
+            keep = b > a
+            a, b = a[keep], b[keep]
+            close = np.linalg.norm(x[a] - x[b], axis=1) < radius
+            found.extend(zip(a[close].tolist(), b[close].tolist(), strict=True))
+    if not found:
+        return None
+    a, b = min(found, key=lambda ab: (ab[1], ab[0]))
+    return a, b
+
+
+# ---------------------------------------------------------------------- counting
+#: Lattice points near a body counted one by one up to this many; a volume estimate beyond.
+EXACT_DISPLACED = 2_000_000
+
+
+def _face_points(edges: list[float], dx: float) -> int:
+    """Points `_face` puts on a face with edges of these lengths."""
+    return math.prod(max(1, math.ceil(e / dx - 1e-9)) + 1 for e in edges)
+
+
+def _box_surface_points(lo, hi, dx: float, open_face: tuple[int, int] | None) -> int:
+    size = np.asarray(hi, float) - np.asarray(lo, float)
+    dim = len(size)
+    total = 0
+    for axis in range(dim):
+        edges = [float(size[a]) for a in range(dim) if a != axis]
+        for side in (-1, 1):
+            if open_face != (axis, side):
+                total += _face_points(edges, dx)
+    return total
+
+
+def _inside_count(outer_lo: float, count: int, dx: float, lo: float, hi: float) -> int:
+    """How many of outer_lo + (i + 1/2) dx, i < count, lie strictly inside (lo, hi)."""
+    if count <= 1_000_000:
+        c = outer_lo + (np.arange(count) + 0.5) * dx
+        return int(np.count_nonzero((c > lo) & (c < hi)))
+    first = max(0, math.floor((lo - outer_lo) / dx - 0.5) + 1)
+    last = min(count - 1, math.ceil((hi - outer_lo) / dx - 0.5) - 1)
+    return max(0, last - first + 1)
+
+
+def _displaced(box, counts, bodies, dx: float) -> int:
+    """Lattice points of a fluid box that the bodies displace (`near_body` within dx)."""
+    lo = np.asarray(box.lo, float)
+    counts = np.asarray(counts)
+    index_sets = []
+    estimate = 0.0
+    for spec in bodies:
+        blo, bhi = body_extent(spec)
+        first = np.clip(np.floor((blo - dx - lo) / dx - 0.5).astype(np.int64), 0, counts)
+        last = np.clip(np.ceil((bhi + dx - lo) / dx - 0.5).astype(np.int64) + 1, 0, counts)
+        span = last - first
+        if np.any(span <= 0):
+            continue
+        if math.prod(int(s) for s in span) > EXACT_DISPLACED:
+            grown = ((spec.size[0] + dx,) if spec.shape in ("circle", "sphere")
+                     else tuple(s + 2 * dx for s in spec.size))
+            estimate += body_volume(spec.shape, grown) / dx ** len(lo)
+            continue
+        axes = [np.arange(f, l) for f, l in zip(first, last, strict=True)]
+        grid = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
+        near = near_body(lo + (grid + 0.5) * dx, spec, dx)
+        index_sets.append(np.ravel_multi_index(tuple(grid[near].T), tuple(counts)))
+    exact = len(np.unique(np.concatenate(index_sets))) if index_sets else 0
+    return min(int(math.prod(int(c) for c in counts)), exact + int(round(estimate)))
+
+
+def count_particles(scene: Scene, params: Parameters) -> dict[str, int]:
+    """{'fluid', 'wall', 'body'}: how many particles `build_particles` makes of the scene,
+    computed from the shapes without making them (exact, but for fluid displaced by a body
+    whose neighbourhood spans more than EXACT_DISPLACED lattice points: a volume estimate)."""
+    dx, dim = scene.dx, scene.dim
+    up = up_direction(params.gravity)
+    fluid = 0
+    for box in scene.fluid_boxes:
+        counts = lattice_counts(box.lo, box.hi, dx)
+        fluid += math.prod(counts) - _displaced(box, counts, scene.bodies, dx)
+    fluid += sum(len(part.x) for part in scene.fluid_particles)
+    wall = 0
+    for tank in scene.tanks:
+        if params.boundary == "dbc":
+            layers = math.ceil(params.support / dx - 1e-9)
+            outer_lo, outer_hi = _outer_box(tank.lo, tank.hi, layers * dx, up)
+            counts = lattice_counts(outer_lo, outer_hi, dx)
+            inside = math.prod(_inside_count(outer_lo[k], counts[k], dx, tank.lo[k],
+                                             tank.hi[k]) for k in range(dim))
+            wall += math.prod(counts) - inside
+        else:
+            lo, hi = _outer_box(tank.lo, tank.hi, dx, up)
+            wall += _box_surface_points(lo, hi, dx, up)
+    body = 0
+    for spec in scene.bodies:
+        if spec.shape == "circle":
+            body += max(8, math.ceil(2 * math.pi * spec.size[0] / dx - 1e-9))
+        elif spec.shape == "sphere":
+            body += max(20, math.ceil(4 * math.pi * spec.size[0] ** 2 / dx**2 - 1e-9))
+        else:
+            half = 0.5 * np.asarray(spec.size)
+            body += _box_surface_points(-half, half, dx, None)
+    return {"fluid": fluid, "wall": wall, "body": body}

@@ -2,7 +2,40 @@
 
 from __future__ import annotations
 
+import math
+import numbers
+from typing import Any
+
 import numpy as np
+
+#: The most samples of the time series a run keeps (they are held in memory), snapshots it
+#: writes and checkpoints it takes; an interval that asks for more is refused by name.
+MAX_SAMPLES = 1_000_000
+MAX_SNAPSHOTS = 10_000
+MAX_CHECKPOINTS = 10_000
+
+
+def check_interval(name: str, interval: Any, t_end: float | None = None,
+                   max_count: int | None = None) -> float | None:
+    """`interval` [s of simulated time] checked: None (the caller's default) or a number > 0
+    (inf: never); with `t_end` and `max_count`, at most `max_count` intervals in t_end.
+    ValueError names the field, the value and what is valid."""
+    if interval is None:
+        return None
+    if isinstance(interval, bool | np.bool_) or not isinstance(interval, numbers.Real):
+        raise ValueError(f"{name}={interval!r} is not valid: expected a number > 0 [s]")
+    value = float(interval)
+    if not value > 0:  # also NaN
+        raise ValueError(f"{name}={interval!r} is not valid: expected a number > 0 [s]")
+    if t_end is not None and max_count is not None and math.isfinite(value):
+        count = t_end / value
+        if count > max_count:
+            raise ValueError(
+                f"{name}={interval!r} is not valid: it asks for {count:.3g} in t_end = "
+                f"{t_end:g} s, more than {max_count}; expected {name} >= t_end/{max_count} = "
+                f"{t_end / max_count:.3g} s"
+            )
+    return value
 
 
 class Recorder:
@@ -17,7 +50,7 @@ class Recorder:
 
     def __init__(self, sim, sample_interval: float = np.inf) -> None:
         self.sim = sim
-        self.sample_interval = sample_interval
+        self.sample_interval = check_interval("sample_interval", sample_interval)
         self.next_time = 0.0
         self.times: list[float] = []
         self.fronts: list[float] = []
@@ -43,8 +76,7 @@ class Recorder:
         if self.times and self.times[-1] == sim.t:
             return
         self.times.append(sim.t)
-        while self.next_time <= sim.t:
-            self.next_time += self.sample_interval
+        self._advance_next_time(sim.t)
         if self.has_front:
             self.fronts.append(sim.backend.front_position())
         if self.gauges is not None:
@@ -61,6 +93,20 @@ class Recorder:
             })
         if self.writer is not None:
             self.writer.maybe_snapshot(sim)
+
+    def _advance_next_time(self, t: float) -> None:
+        """The first sample time after t: next_time + k sample_interval, by repeated
+        addition while few intervals are passed, else in one jump (an interval far below
+        the step, or below t's rounding, would otherwise loop for ever)."""
+        interval = self.sample_interval
+        behind = (t - self.next_time) / interval
+        if behind > 64:
+            self.next_time += math.floor(behind) * interval
+        for _ in range(128):
+            if self.next_time > t:
+                return
+            self.next_time += interval
+        self.next_time = float(np.nextafter(t, np.inf))  # interval below t's rounding
 
     def body_series(self) -> dict[str, np.ndarray]:
         if not self.body_rows:

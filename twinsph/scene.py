@@ -17,6 +17,8 @@ import numbers
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from .grid import MAX_CELLS_PER_SUPPORT, MAX_TABLE_SKIN
 
 KERNELS = ("wendland", "cubic")
@@ -92,11 +94,22 @@ def _fail(name: str, value: Any, valid: str) -> ValueError:
     return ValueError(f"{name}={value!r} is not valid: {valid}")
 
 
+def _is_real(value: Any) -> bool:
+    """A real number: int, float or a NumPy real scalar (or 0-d array); never a bool or str."""
+    if isinstance(value, bool | np.bool_):
+        return False
+    if isinstance(value, numbers.Real):
+        return True
+    return isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf"
+
+
 def _finite(name: str, value: Any) -> float:
+    if not _is_real(value):
+        raise _fail(name, value, "expected a real number (not a string or a bool)")
     try:
         number = float(value)
-    except (TypeError, ValueError):
-        raise _fail(name, value, "expected a real number") from None
+    except OverflowError:  # an int beyond float64's range
+        raise _fail(name, value, "expected a finite number") from None
     if not math.isfinite(number):
         raise _fail(name, value, "expected a finite number")
     return number
@@ -116,7 +129,19 @@ def _non_negative(name: str, value: Any) -> float:
     return number
 
 
+def _flag(name: str, value: Any) -> bool:
+    """A boolean field: True or False only (so that 'no' or 'False' is not read as True)."""
+    if not isinstance(value, bool | np.bool_):
+        raise _fail(name, value, "expected True or False")
+    return bool(value)
+
+
 def _vector(name: str, value: Any, dim: int) -> tuple[float, ...]:
+    if isinstance(value, str | bytes):
+        raise _fail(name, value, f"expected {dim} numbers")
+    if isinstance(value, np.ndarray) and value.ndim != 1:
+        raise _fail(name, value, f"expected {dim} numbers (an array of shape ({dim},)), "
+                    f"got shape {value.shape}")
     try:
         items = tuple(value)
     except TypeError:
@@ -127,9 +152,28 @@ def _vector(name: str, value: Any, dim: int) -> tuple[float, ...]:
 
 
 def _choice(name: str, value: Any, options: tuple[str, ...]) -> str:
-    if value not in options:
+    if not isinstance(value, str) or value not in options:
         raise _fail(name, value, "expected one of " + ", ".join(repr(o) for o in options))
     return value
+
+
+def _axes(name: str, value: Any, dim: int) -> tuple[int, ...]:
+    """Periodic axes: an axis index or a sequence of them, e.g. 0 or (0, 1)."""
+    valid = f"expected axes among {tuple(range(dim))}, e.g. (0,) or (0, 1)"
+    if isinstance(value, bool | np.bool_):
+        raise _fail(name, value, valid + " (True names no axis)")
+    if isinstance(value, numbers.Integral):
+        value = (value,)
+    if isinstance(value, str | bytes) or not isinstance(value, tuple | list | np.ndarray):
+        raise _fail(name, value, valid)
+    axes = tuple(value)
+    for axis in axes:
+        if (isinstance(axis, bool | np.bool_) or not isinstance(axis, numbers.Integral)
+                or axis not in range(dim)):
+            raise _fail(name, value, valid)
+    if len(set(axes)) != len(axes):
+        raise _fail(name, value, "expected each axis at most once")
+    return tuple(sorted(int(a) for a in axes))
 
 
 def _box(name: str, lo: Any, hi: Any, dim: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -137,6 +181,9 @@ def _box(name: str, lo: Any, hi: Any, dim: int) -> tuple[tuple[float, ...], tupl
     for axis in range(dim):
         if hi_v[axis] <= lo_v[axis]:
             raise _fail(f"{name}.hi[{axis}]", hi_v[axis], f"expected > lo[{axis}] = {lo_v[axis]}")
+        if not math.isfinite(hi_v[axis] - lo_v[axis]):
+            raise _fail(f"{name}.hi[{axis}]", hi_v[axis],
+                        f"expected hi[{axis}] - lo[{axis}] to be a finite length")
     return lo_v, hi_v
 
 
@@ -239,9 +286,7 @@ class Scene:
                 raise _fail(name, value, "expected 0 < density_band < 1")
             return number
         if name in ("shifting", "delta_lagged"):
-            if not isinstance(value, bool):
-                raise _fail(name, value, "expected True or False")
-            return value
+            return _flag(name, value)
         if name == "kernel":
             return _choice(name, value, KERNELS)
         if name == "density_method":
@@ -257,13 +302,7 @@ class Scene:
         if name == "gravity":
             return _vector(name, value, self.dim)
         if name == "periodic":
-            axes = tuple(value) if not isinstance(value, int) else (value,)
-            for axis in axes:
-                if axis not in range(self.dim):
-                    raise _fail(name, value, f"expected axes among {tuple(range(self.dim))}")
-            if len(set(axes)) != len(axes):
-                raise _fail(name, value, "expected each axis at most once")
-            return tuple(sorted(int(a) for a in axes))
+            return _axes(name, value, self.dim)
         if name == "domain":
             try:
                 lo, hi = value
@@ -282,23 +321,31 @@ class Scene:
         of still water below the box's top (FORMULAS.md section 3), so the column starts in
         equilibrium under gravity.
         """
-        lo_v, hi_v = _box("fluid_box", lo, hi, self.dim)
-        vel = _vector("fluid_box.velocity", velocity or (0.0,) * self.dim, self.dim)
-        self.fluid_boxes.append(FluidBox(lo_v, hi_v, vel, bool(hydrostatic)))
+        name = f"fluid_box[{len(self.fluid_boxes)}]"
+        lo_v, hi_v = _box(name, lo, hi, self.dim)
+        vel = _vector(f"{name}.velocity", (0.0,) * self.dim if velocity is None else velocity,
+                      self.dim)
+        self.fluid_boxes.append(FluidBox(lo_v, hi_v, vel, _flag(f"{name}.hydrostatic",
+                                                                 hydrostatic)))
         return self
 
     def add_fluid_particles(self, x, v) -> Scene:
         """Add fluid particles at given positions `x` (n, dim) with velocities `v` (n, dim)."""
-        import numpy as np
-
-        x_arr = np.asarray(x, dtype=np.float64)
-        v_arr = np.asarray(v, dtype=np.float64)
+        name = f"fluid_particles[{len(self.fluid_particles)}]"
+        arrays = []
+        for field, given in (("x", x), ("v", v)):
+            try:
+                arrays.append(np.asarray(given, dtype=np.float64))
+            except (TypeError, ValueError, OverflowError):
+                raise _fail(f"{name}.{field}", type(given).__name__,
+                            f"expected real numbers of shape (n, {self.dim})") from None
+        x_arr, v_arr = arrays
         if x_arr.ndim != 2 or x_arr.shape[1] != self.dim:
-            raise _fail("fluid_particles.x", x_arr.shape, f"expected shape (n, {self.dim})")
+            raise _fail(f"{name}.x", x_arr.shape, f"expected shape (n, {self.dim})")
         if v_arr.shape != x_arr.shape:
-            raise _fail("fluid_particles.v", v_arr.shape, f"expected shape {x_arr.shape}")
+            raise _fail(f"{name}.v", v_arr.shape, f"expected shape {x_arr.shape}")
         if not (np.isfinite(x_arr).all() and np.isfinite(v_arr).all()):
-            raise _fail("fluid_particles", "NaN/Inf", "expected finite positions and velocities")
+            raise _fail(name, "NaN/Inf", "expected finite positions and velocities")
         self.fluid_particles.append(FluidParticles(x_arr, v_arr))
         return self
 
@@ -336,59 +383,110 @@ class Scene:
         centre = _vector("body.center", center, self.dim)
         if shape in ("circle", "sphere"):
             size = (_positive("body.radius", size_or_radius),)
+            size_name = "body.radius"
         else:
             size = tuple(
                 _positive(f"body.size[{i}]", s)
                 for i, s in enumerate(_vector("body.size", size_or_radius, self.dim))
             )
+            size_name = "body.size"
         if (density is None) == (mass is None):
             raise _fail("body.density/mass", (density, mass), "give exactly one of the two")
-        volume = body_volume(shape, size)
-        rho_body = _positive("body.density", density) if density is not None else (
-            _positive("body.mass", mass) / volume
-        )
-        vel = _vector("body.velocity", velocity or (0.0,) * self.dim, self.dim)
+        try:
+            volume = body_volume(shape, size)
+        except OverflowError:
+            volume = math.inf
+        if not 0.0 < volume < math.inf:
+            raise _fail(size_name, size_or_radius,
+                        f"its {'area' if self.dim == 2 else 'volume'} {volume:g} is not a "
+                        "finite number > 0: expected a size within float64's range")
+        if density is not None:
+            rho_body = _positive("body.density", density)
+        else:
+            rho_body = _positive("body.mass", mass) / volume
+        low, high = SCALE_RANGE
+        if not low <= rho_body <= high:
+            name, value = ("body.density", density) if density is not None else ("body.mass", mass)
+            raise _fail(name, value, f"the body's density {rho_body:g} kg/m^3 is outside "
+                        f"{low:g} .. {high:g}: not a physical scale")
+        vel = _vector("body.velocity", (0.0,) * self.dim if velocity is None else velocity,
+                      self.dim)
         n_omega = 1 if self.dim == 2 else 3
-        omega = _vector("body.angular_velocity", angular_velocity or (0.0,) * n_omega, n_omega)
-        self.bodies.append(BodySpec(shape, centre, size, rho_body, vel, omega, bool(fixed)))
+        omega = _vector("body.angular_velocity",
+                        (0.0,) * n_omega if angular_velocity is None else angular_velocity,
+                        n_omega)
+        self.bodies.append(BodySpec(shape, centre, size, rho_body, vel, omega,
+                                    _flag("body.fixed", fixed)))
         return self
 
     # ----------------------------------------------------------------- defaults
-    def fluid_height(self) -> float:
-        """Height H of the fluid along y: top of the highest box minus bottom of the lowest [m]."""
-        tops, bottoms = [], []
+    def gravity(self) -> tuple[float, ...]:
+        """The gravity vector [m/s^2]: the one given, else (0, -9.81) or (0, -9.81, 0)."""
+        given = self._params.get("gravity")
+        if given is not None:
+            return given
+        return (0.0, -9.81) if self.dim == 2 else (0.0, -9.81, 0.0)
+
+    def fluid_height(self, gravity=None) -> float:
+        """Height H of the fluid along the gravity vector [m]: the extent of the fluid's boxes
+        and particles (each particle's cell of side dx) projected on g/|g|, from the highest
+        point to the lowest; along y when there is no gravity."""
+        g = self.gravity() if gravity is None else gravity
+        norm = math.sqrt(sum(c * c for c in g))
+        down = [c / norm for c in g] if norm > 0 else [0.0, -1.0, 0.0][: self.dim]
+        cell = 0.5 * self.dx * sum(abs(c) for c in down)
+        highs, lows = [], []
         for box in self.fluid_boxes:
-            tops.append(box.hi[1])
-            bottoms.append(box.lo[1])
+            # the box's corners projected on the downward direction
+            corners = list(zip(box.lo, box.hi, down, strict=True))
+            lows.append(sum(max(a * c, b * c) for a, b, c in corners))
+            highs.append(sum(min(a * c, b * c) for a, b, c in corners))
         for part in self.fluid_particles:
             if len(part.x):
-                tops.append(float(part.x[:, 1].max()) + 0.5 * self.dx)
-                bottoms.append(float(part.x[:, 1].min()) - 0.5 * self.dx)
-        return max(tops) - min(bottoms) if tops else 0.0
+                depth = part.x @ np.asarray(down)
+                lows.append(float(depth.max()) + cell)
+                highs.append(float(depth.min()) - cell)
+        return max(lows) - min(highs) if lows else 0.0
+
+    def up(self) -> tuple[int, int]:
+        """(axis, sign) of 'up', the direction opposite to gravity's largest component: a
+        tank's open face is on that side of that axis (+y under the default gravity), and a
+        hydrostatic box's free surface is its face there. No gravity: +y. Gravity with two
+        largest components of equal size has no face on top, and is refused."""
+        return up_direction(self.gravity())
+
+    def has_particles(self) -> bool:
+        """Whether the scene holds any particle (fluid, tank walls or bodies)."""
+        return bool(self.fluid_boxes or self.tanks or self.bodies
+                    or any(len(part.x) for part in self.fluid_particles))
 
     def resolve(self) -> Parameters:
-        """The scheme's parameters as numbers, defaults derived from the scene."""
+        """The scheme's parameters as numbers, defaults derived from the scene.
+
+        Checks the whole scene first, before anything is allocated: its geometry (shapes that
+        overlap, fluid or bodies outside their tank; `twinsph.geometry.check_geometry`) and
+        the derived scales (`check_scales`). Each problem is a `ValueError` naming the field
+        or the objects, the value and what is valid.
+        """
+        if not self.has_particles():
+            raise _fail("scene", "empty", "the scene has no particles: add a fluid box, fluid "
+                        "particles, a tank or a body")
         p = self._params
-        gravity = p.get("gravity") or ((0.0, -9.81) if self.dim == 2 else (0.0, -9.81, 0.0))
-        g = math.sqrt(sum(c * c for c in gravity))
+        gravity = self.gravity()
+        g = math.hypot(*gravity)
+        low, high = SCALE_RANGE
+        if g > high:
+            raise _fail("gravity", gravity, f"|g| = {g:g} is outside {low:g} .. {high:g} "
+                        "(SI units): not a physical scale")
+        if any(box.hydrostatic for box in self.fluid_boxes):
+            _require_axis_gravity(gravity)
         kernel = p.get("kernel", "wendland")
+        h_over_dx = p.get("h_over_dx") or DEFAULT_H_OVER_DX[kernel]
         nu = p.get("nu", 0.0)
         u_ref = p.get("u_ref", 0.0)
-        c0 = p.get("c0")
-        sources = {}
-        if c0 is None:
-            speed = max(math.sqrt(2.0 * g * self.fluid_height()), u_ref)
-            if speed <= 0.0:
-                raise _fail(
-                    "c0", None,
-                    "the scene has no gravity (or no fluid height) and no u_ref: set c0 or u_ref",
-                )
-            c0 = 10.0 * speed
-            sources["c0"] = "10 x max(sqrt(2 |g| H), u_ref)"
         alpha = p.get("alpha")
         if alpha is None:
             alpha = 0.0 if nu > 0 else 0.02
-        h_over_dx = p.get("h_over_dx") or DEFAULT_H_OVER_DX[kernel]
         integrator = p.get("integrator", "verlet")
         if integrator == "verlet-dualsphysics":
             # its one neighbour pass takes the density rate and the force together, from the
@@ -429,7 +527,24 @@ class Scene:
         domain = p.get("domain")
         if periodic and domain is None:
             raise _fail("domain", None, f"periodic axes {periodic} need domain bounds (lo, hi)")
-        return Parameters(
+        from .geometry import check_geometry  # geometry builds on this module
+
+        wall_depth = self.dx
+        if p.get("boundary") == "dbc":
+            wall_depth = math.ceil(2.0 * h_over_dx - 1e-9) * self.dx
+        check_geometry(self, wall_depth)
+        c0 = p.get("c0")
+        sources = {}
+        if c0 is None:
+            speed = max(math.sqrt(2.0 * g * self.fluid_height(gravity)), u_ref)
+            if speed <= 0.0:
+                raise _fail(
+                    "c0", None,
+                    "the scene has no gravity (or no fluid height) and no u_ref: set c0 or u_ref",
+                )
+            c0 = 10.0 * speed
+            sources["c0"] = "10 x max(sqrt(2 |g| H), u_ref)"
+        params = Parameters(
             dim=self.dim,
             dx=self.dx,
             rho0=p.get("rho0", 1000.0),
@@ -460,6 +575,8 @@ class Scene:
             shifting=p.get("shifting", False),
             derived=sources,
         )
+        check_scales(params)
+        return params
 
 
 def body_volume(shape: str, size: tuple[float, ...]) -> float:
@@ -469,6 +586,140 @@ def body_volume(shape: str, size: tuple[float, ...]) -> float:
     if shape == "sphere":
         return 4.0 / 3.0 * math.pi * size[0] ** 3
     return math.prod(size)
+
+
+def up_direction(gravity) -> tuple[int, int]:
+    """(axis, sign) opposite to the largest component of `gravity`; (1, +1) without gravity.
+
+    Raises ValueError when two components share the largest size (gravity at 45 degrees
+    between two axes), as no face of an axis-aligned tank is then on top.
+    """
+    sizes = [abs(g) for g in gravity]
+    largest = max(sizes)
+    if largest == 0.0:
+        return 1, 1
+    axes = [k for k, size in enumerate(sizes) if size == largest]
+    if len(axes) > 1:
+        names = " and ".join("xyz"[k] for k in axes)
+        raise _fail("gravity", tuple(gravity),
+                    f"its components along {names} are of equal size, so no face of a tank is "
+                    "on top (a tank's open face is the one opposite to gravity's largest "
+                    "component): make one component the largest")
+    return axes[0], (-1 if gravity[axes[0]] > 0 else 1)
+
+
+def _require_axis_gravity(gravity) -> None:
+    """A hydrostatic start needs gravity along an axis (or none): the box's face opposite
+    to it is then the free surface, level under gravity."""
+    if sum(1 for g in gravity if g != 0.0) > 1:
+        raise _fail("fluid_box.hydrostatic", True,
+                    f"gravity={tuple(gravity)!r} is not along an axis, so no face of the box is "
+                    "a level free surface: give gravity along one axis, or hydrostatic=False")
+
+
+#: Every scale of a scene, given or derived, must lie within these bounds (SI units), so
+#: that its squares and quotients stay within float64's range (about 1e-308 .. 1e308).
+SCALE_RANGE = (1e-100, 1e100)
+
+
+def check_scales(params: Parameters) -> None:
+    """Refuse a scene whose scales are not physical: a density, spacing, particle mass,
+    sound speed, Tait stiffness B or pressure outside `SCALE_RANGE` (or a viscosity, gravity,
+    speed above it). ValueError names the field and the derived value."""
+    low, high = SCALE_RANGE
+    c0_name = "c0 (10 x max(sqrt(2 |g| H), u_ref))" if "c0" in params.derived else "c0"
+    g = math.hypot(*params.gravity)
+    checks = [  # (field, value, the quantity, its value, may it be zero)
+        ("rho0", params.rho0, "rho0", params.rho0, False),
+        ("dx", params.dx, "dx", params.dx, False),
+        ("gravity", params.gravity, "|g|", g, True),
+        ("u_ref", params.u_ref, "u_ref", params.u_ref, True),
+        ("nu", params.nu, "nu", params.nu, True),
+        ("p_background", params.p_background, "p_background", params.p_background, True),
+        ("c0", params.c0, c0_name, params.c0, False),
+    ]
+    for name, value, quantity, number, zero_ok in checks:
+        if zero_ok and number == 0.0:
+            continue
+        if not low <= number <= high:
+            raise _fail(name, value, f"{quantity} = {number:g} is outside {low:g} .. {high:g} "
+                        "(SI units): not a physical scale, and its products would leave "
+                        "float64's range")
+    mass = params.rho0 * params.dx**params.dim  # within range: both factors are
+    stiffness = params.B
+    for quantity, number in ((f"the particle mass rho0 dx^{params.dim}", mass),
+                             ("the Tait stiffness B = c0^2 rho0 / gamma", stiffness)):
+        if not low <= number <= high:
+            raise _fail("rho0", params.rho0, f"{quantity} = {number:g} is outside {low:g} .. "
+                        f"{high:g} (SI units) with dx = {params.dx:g}, c0 = {params.c0:g}: "
+                        "not a physical scene")
+
+
+def require_scene(obj: Any) -> Scene:
+    """`obj` if it is a `Scene`; else a ValueError saying what to pass instead."""
+    if isinstance(obj, Scene):
+        return obj
+    hint = ""
+    if isinstance(obj, str):
+        hint = (f"; for the shipped case use twinsph.cases.get({obj!r}, dim=2) (the names: "
+                "twinsph.cases.names())")
+    raise _fail("scene", obj, f"expected a twinsph.Scene (got a {type(obj).__name__}){hint}")
+
+
+def check_run_settings(t_end: Any, max_steps: Any = None) -> tuple[float, int | None]:
+    """(t_end, max_steps) checked: t_end a finite time >= 0 [s], max_steps None or an
+    integer >= 0. ValueError names the field and the value."""
+    t = _finite("t_end", t_end)
+    if t < 0:
+        raise _fail("t_end", t_end, "expected a finite time >= 0 [s]")
+    if max_steps is None:
+        return t, None
+    if (isinstance(max_steps, bool | np.bool_) or not isinstance(max_steps, numbers.Integral)
+            or max_steps < 0):
+        raise _fail("max_steps", max_steps, "expected None or an integer >= 0")
+    return t, int(max_steps)
+
+
+def estimate_scene(scene: Scene, t_end: float | None = None) -> dict[str, Any]:
+    """What a run of `scene` will cost, without allocating its particles.
+
+    Returns a dict:
+      particles, fluid, wall, body : particle counts (int), as `build_particles` makes them
+                                     (twinsph.geometry.count_particles);
+      dt : the time step at the start [s], dt = min(CFL min(h / (c0 + u), sqrt(h / |g|)),
+           0.125 h^2 / nu) (Monaghan & Kos 1999; Morris et al. 1997), with u the flow's
+           speed scale max(u_ref, sqrt(2 |g| H), the largest initial speed);
+      dt_limit : which term sets dt: 'sound speed', 'gravity' or 'viscosity';
+      steps : ceil(t_end / dt) (None without t_end), an estimate: the run's dt follows the
+              flow's accelerations and speeds;
+      c0, h : the resolved sound speed [m/s] and smoothing length [m].
+    Raises ValueError (as `Scene.resolve`) for a scene that cannot run.
+    """
+    from .geometry import count_particles
+
+    params = scene.resolve()
+    counts = count_particles(scene, params)
+    g = math.sqrt(sum(c * c for c in params.gravity))
+    speeds = [params.u_ref, math.sqrt(2.0 * g * scene.fluid_height(params.gravity))]
+    speeds += [math.sqrt(sum(c * c for c in box.velocity)) for box in scene.fluid_boxes]
+    speeds += [float(np.sqrt((part.v**2).sum(axis=1)).max()) for part in scene.fluid_particles
+               if len(part.v)]
+    speeds += [math.sqrt(sum(c * c for c in b.velocity))
+               + math.sqrt(sum(c * c for c in b.angular_velocity)) * max(b.size)
+               for b in scene.bodies]
+    limits = {"sound speed": params.cfl * params.h / (params.c0 + max(speeds))}
+    if g > 0:
+        limits["gravity"] = params.cfl * math.sqrt(params.h / g)
+    if params.nu > 0:
+        limits["viscosity"] = 0.125 * params.h**2 / params.nu
+    limit = min(limits, key=limits.get)
+    dt = limits[limit]
+    steps = None
+    if t_end is not None:
+        t, _ = check_run_settings(t_end)
+        steps = math.ceil(t / dt) if t > 0 else 0
+    return {**counts, "particles": sum(counts.values()), "dt": dt, "dt_limit": limit,
+            "steps": steps, "c0": params.c0, "h": params.h}
 
 
 @dataclass(frozen=True)
