@@ -137,8 +137,17 @@ def test_overlapping_bodies_are_refused():
 
 def test_two_coincident_particles_are_refused():
     x = np.array([[0.5, 0.5], [0.6, 0.5], [0.5, 0.5]])
+    with pytest.raises(ValueError) as excinfo:
+        _tank_scene().add_fluid_particles(x, np.zeros_like(x))
+    for part in ("fluid_particles[0]", "row 2 at (0.5, 0.5)", "row 0", "dx/2"):
+        assert part in str(excinfo.value)
+
+
+def test_particles_coinciding_with_those_placed_before_are_refused():
+    x = np.array([[0.5, 0.5], [0.6, 0.5]])
     scene = _tank_scene().add_fluid_particles(x, np.zeros_like(x))
-    _refused(scene, "fluid_particles[0]", "row 2 at (0.5, 0.5)", "row 0", "dx/2")
+    with pytest.raises(ValueError, match=r"fluid_particles\[1\].*row 0 at \(0\.6, 0\.5"):
+        scene.add_fluid_particles(x[1:] + 1e-9, np.zeros_like(x[1:]))
 
 
 def test_particles_closer_than_half_a_spacing_are_found_among_many():
@@ -147,8 +156,8 @@ def test_particles_closer_than_half_a_spacing_are_found_among_many():
     x = x + rng.uniform(-0.1, 0.1, x.shape) * DX
     Scene(2, DX, c0=1.0).add_fluid_particles(x, np.zeros_like(x)).resolve()
     x[417] = x[23] + 0.3 * DX
-    scene = Scene(2, DX, c0=1.0).add_fluid_particles(x, np.zeros_like(x))
-    _refused(scene, "row 417", "row 23")
+    with pytest.raises(ValueError, match="row 417 .* row 23 "):
+        Scene(2, DX, c0=1.0).add_fluid_particles(x, np.zeros_like(x))
 
 
 def test_placed_particles_inside_a_fluid_box_are_refused():

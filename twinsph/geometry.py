@@ -619,13 +619,19 @@ def _check_fluid_particles(scene: Scene, lattices, tanks, up, wall_depth: float,
     for i, x in parts:
         name = f"fluid_particles[{i}]"
         if tanks:
-            for row in range(len(x)):
+            inside_any = np.zeros(len(x), bool)
+            for tank in tanks:
+                inside = np.ones(len(x), bool)
+                for axis, side, face in _tank_faces(tank, up):
+                    inside &= (x[:, axis] >= face - tol) if side < 0 else (x[:, axis] <= face + tol)
+                inside_any |= inside
+            if not inside_any.all():
+                row = int(np.flatnonzero(~inside_any)[0])
                 miss = _containment(x[row], x[row], tanks, up, 0.0, tol)
-                if miss is not None:
-                    what = f"row {row} at {_fmt(x[row])}"
-                    raise _refuse(name, f"{len(x)} particles",
-                                  _describe_miss(what, x[row], x[row], miss, tanks, up,
-                                                 wall_depth, dx, FLUID_RULE))
+                what = f"row {row} at {_fmt(x[row])}"
+                raise _refuse(name, f"{len(x)} particles",
+                              _describe_miss(what, x[row], x[row], miss, tanks, up,
+                                             wall_depth, dx, FLUID_RULE))
         for box_name, value, _, _, lo, hi in lattices:
             inside = np.all((x > lo + tol) & (x < hi - tol), axis=1)
             if inside.any():
@@ -642,20 +648,26 @@ def _check_fluid_particles(scene: Scene, lattices, tanks, up, wall_depth: float,
                               f"row {row} at {_fmt(x[row])} lies inside body[{b}] or within "
                               f"dx = {dx:g} m of its surface; expected placed particles "
                               "clear of the bodies (bodies displace fluid boxes only)")
-    if not parts:
-        return
-    x = np.concatenate([x for _, x in parts])
-    owner = np.concatenate([np.full(len(x), i) for i, x in parts])
-    row = np.concatenate([np.arange(len(x)) for _, x in parts])
-    pair = closest_pair_within(x, 0.5 * dx)
+
+
+def check_placed_particles(scene: Scene, x: np.ndarray) -> None:
+    """Refuse placed fluid particles x (n, d), about to be added to the scene, closer than
+    dx/2 to one another or to those placed before (once, when they are added: about 3 s
+    per million particles in 3D)."""
+    dx = scene.dx
+    arrays = [part.x for part in scene.fluid_particles] + [x]
+    owner = np.concatenate([np.full(len(a), i) for i, a in enumerate(arrays)])
+    row = np.concatenate([np.arange(len(a)) for a in arrays])
+    every = np.concatenate(arrays)
+    pair = closest_pair_within(every, 0.5 * dx)
     if pair is not None:
         a, b = pair
-        distance = float(np.linalg.norm(x[a] - x[b]))
-        raise _refuse(f"fluid_particles[{owner[b]}]", f"{int((owner == owner[b]).sum())} "
-                      "particles", f"row {row[b]} at {_fmt(x[b])} is {distance:.3g} m from "
-                      f"fluid_particles[{owner[a]}] row {row[a]} at {_fmt(x[a])}; expected "
-                      f"particles at least dx/2 = {0.5 * dx:g} m apart (coincident particles "
-                      "have no pressure gradient between them)")
+        distance = float(np.linalg.norm(every[a] - every[b]))
+        raise _refuse(f"fluid_particles[{owner[b]}]", f"{len(arrays[owner[b]])} particles",
+                      f"row {row[b]} at {_fmt(every[b])} is {distance:.3g} m from "
+                      f"fluid_particles[{owner[a]}] row {row[a]} at {_fmt(every[a])}; "
+                      f"expected particles at least dx/2 = {0.5 * dx:g} m apart (coincident "
+                      "particles have no pressure gradient between them)")
 
 
 def closest_pair_within(x: np.ndarray, radius: float) -> tuple[int, int] | None:

@@ -346,6 +346,9 @@ class Scene:
             raise _fail(f"{name}.v", v_arr.shape, f"expected shape {x_arr.shape}")
         if not (np.isfinite(x_arr).all() and np.isfinite(v_arr).all()):
             raise _fail(name, "NaN/Inf", "expected finite positions and velocities")
+        from .geometry import check_placed_particles  # geometry builds on this module
+
+        check_placed_particles(self, x_arr)
         self.fluid_particles.append(FluidParticles(x_arr, v_arr))
         return self
 
@@ -691,7 +694,7 @@ def estimate_scene(scene: Scene, t_end: float | None = None) -> dict[str, Any]:
            speed scale max(u_ref, sqrt(2 |g| H), the largest initial speed);
       dt_limit : which term sets dt: 'sound speed', 'gravity' or 'viscosity';
       steps : ceil(t_end / dt) (None without t_end), an estimate: the run's dt follows the
-              flow's accelerations and speeds;
+              flow's accelerations and speeds (the shipped 2D cases took 93-98% of it);
       c0, h : the resolved sound speed [m/s] and smoothing length [m].
     Raises ValueError (as `Scene.resolve`) for a scene that cannot run.
     """
