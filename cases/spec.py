@@ -59,11 +59,12 @@ def check_value(name: str, value: Any, kind: str) -> Any:
 
 
 def _positive(name: str, value: Any) -> float:
-    if isinstance(value, bool):
+    # a number, not a string that reads as one (nor a bool): "0.5" is refused by name
+    if isinstance(value, bool | str | bytes):
         raise invalid(name, value, "expected a finite number > 0")
     try:
         number = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise invalid(name, value, "expected a finite number > 0") from None
     if not math.isfinite(number) or number <= 0.0:
         raise invalid(name, value, "expected a finite number > 0")

@@ -253,6 +253,12 @@ def test_empty_scene_says_it_has_no_particles():
     _refused(Scene(2, DX), "no particles")
     x = np.zeros((0, 2))
     _refused(Scene(2, DX).add_fluid_particles(x, x), "no particles")
+    given_c0 = Scene(2, DX, c0=10.0)
+    assert given_c0.resolve().c0 == 10.0  # its parameters resolve, but it cannot run
+    for attempt in (lambda: twinsph.Simulation(given_c0, backend="reference"),
+                    lambda: estimate_scene(given_c0)):
+        with pytest.raises(ValueError, match="no particles"):
+            attempt()
 
 
 def test_a_string_for_a_scene_says_to_use_the_cases():
@@ -440,3 +446,11 @@ def test_tank_under_slightly_tilted_gravity_stays_open_at_the_top():
     scene = Scene(2, DX, gravity=(1.0, -9.81), c0=10.0).add_tank((0.0, 0.0), (1.0, 1.0))
     particles, _ = build_particles(scene, scene.resolve())
     assert particles.x[particles.kind == WALL, 1].max() <= 1.0 + 1e-12
+
+
+@pytest.mark.parametrize("name, value", [("dx", "0.02"), ("column_width", "0.5"),
+                                         ("dx", 10**400)],
+                         ids=["dx-string", "column_width-string", "dx-huge-int"])
+def test_case_parameters_given_as_strings_are_refused(name, value):
+    with pytest.raises(ValueError, match=f"^{name}="):
+        twinsph.cases.get("dam-break", dim=2, **{name: value})

@@ -234,6 +234,7 @@ def wall_densities(params: Parameters, x: np.ndarray, fluid_boxes, reach: float,
 
 def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies]:
     """All particles of the scene in one set, fluid first, then walls, then bodies."""
+    scene.require_particles()
     dim, dx = scene.dim, scene.dx
     up = up_direction(params.gravity)
     m_fluid = params.rho0 * dx**dim

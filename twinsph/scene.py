@@ -463,6 +463,12 @@ class Scene:
         return bool(self.fluid_boxes or self.tanks or self.bodies
                     or any(len(part.x) for part in self.fluid_particles))
 
+    def require_particles(self) -> None:
+        """Raise ValueError if the scene holds no particle (`has_particles`)."""
+        if not self.has_particles():
+            raise _fail("scene", "empty", "the scene has no particles: add a fluid box, fluid "
+                        "particles, a tank or a body")
+
     def resolve(self) -> Parameters:
         """The scheme's parameters as numbers, defaults derived from the scene.
 
@@ -471,9 +477,6 @@ class Scene:
         the derived scales (`check_scales`). Each problem is a `ValueError` naming the field
         or the objects, the value and what is valid.
         """
-        if not self.has_particles():
-            raise _fail("scene", "empty", "the scene has no particles: add a fluid box, fluid "
-                        "particles, a tank or a body")
         p = self._params
         gravity = self.gravity()
         g = math.hypot(*gravity)
@@ -539,6 +542,7 @@ class Scene:
         c0 = p.get("c0")
         sources = {}
         if c0 is None:
+            self.require_particles()
             speed = max(math.sqrt(2.0 * g * self.fluid_height(gravity)), u_ref)
             if speed <= 0.0:
                 raise _fail(
@@ -701,6 +705,7 @@ def estimate_scene(scene: Scene, t_end: float | None = None) -> dict[str, Any]:
     from .geometry import count_particles
 
     params = scene.resolve()
+    scene.require_particles()
     counts = count_particles(scene, params)
     g = math.sqrt(sum(c * c for c in params.gravity))
     speeds = [params.u_ref, math.sqrt(2.0 * g * scene.fluid_height(params.gravity))]
