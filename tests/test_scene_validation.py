@@ -139,7 +139,7 @@ def test_two_coincident_particles_are_refused():
     x = np.array([[0.5, 0.5], [0.6, 0.5], [0.5, 0.5]])
     with pytest.raises(ValueError) as excinfo:
         _tank_scene().add_fluid_particles(x, np.zeros_like(x))
-    for part in ("fluid_particles[0]", "row 2 at (0.5, 0.5)", "row 0", "dx/2"):
+    for part in ("fluid_particles[0]", "row 2 at (0.5, 0.5)", "row 0", "coincide"):
         assert part in str(excinfo.value)
 
 
@@ -150,12 +150,13 @@ def test_particles_coinciding_with_those_placed_before_are_refused():
         scene.add_fluid_particles(x[1:] + 1e-9, np.zeros_like(x[1:]))
 
 
-def test_particles_closer_than_half_a_spacing_are_found_among_many():
+def test_coincident_particles_are_found_among_many_and_near_ones_accepted():
     rng = np.random.default_rng(7)
     x = np.stack(np.meshgrid(np.arange(30) * DX, np.arange(20) * DX), axis=-1).reshape(-1, 2)
-    x = x + rng.uniform(-0.1, 0.1, x.shape) * DX
+    x = x + rng.uniform(-0.5, 0.5, x.shape) * DX  # a perturbed lattice, as benchmarks/stress.py
+    x[300] = x[301] + 0.01 * DX  # near, not coincident: the user's to place
     Scene(2, DX, c0=1.0).add_fluid_particles(x, np.zeros_like(x)).resolve()
-    x[417] = x[23] + 0.3 * DX
+    x[417] = x[23] + 1e-9 * DX
     with pytest.raises(ValueError, match="row 417 .* row 23 "):
         Scene(2, DX, c0=1.0).add_fluid_particles(x, np.zeros_like(x))
 
@@ -420,7 +421,7 @@ def test_hydrostatic_start_grades_the_density_along_gravity():
 def test_hydrostatic_start_with_oblique_gravity_is_refused():
     scene = Scene(2, DX, gravity=(-5.0, -5.0)).add_fluid_box((0.0, 0.0), (0.3, 0.3),
                                                               hydrostatic=True)
-    _refused(scene, "hydrostatic", "not along an axis")
+    _refused(scene, "fluid_box[0].hydrostatic=True", "not along an axis")
 
 
 @pytest.mark.parametrize("boundary", ["repulsive", "dbc"])

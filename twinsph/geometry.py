@@ -3,7 +3,8 @@
 Spacing choices (SI units):
 - fluid: a Cartesian lattice of spacing dx, particles at lo + (i + 1/2) dx, mass rho0 dx^d;
 - walls: a tank's wall particles sit one spacing dx outside its given faces (floor at
-  lo[1] - dx, side walls at lo - dx and hi + dx): the repulsive force holds the first fluid
+  lo[1] - dx, side walls at lo - dx and hi + dx; the tank is open on the face opposite to
+  gravity, +y by default, `Scene.up`): the repulsive force holds the first fluid
   layer off a wall at about 1.3-1.4 dx (measured in a still tank), so fluid that fills the
   tank up to its faces starts close to that balance instead of being thrown off the walls
   (starting it flush at dx/2 gave a dam-break front 30% ahead of the experiment, 12% with
@@ -392,13 +393,17 @@ def default_domain(particles: Particles, params: Parameters) -> tuple[np.ndarray
 #   tank's walled faces or on them, never beyond (in a wall, below the floor, outside);
 #   above the open face is allowed (a drop falling in);
 # - fluid boxes may share faces, not volume (their particles would be duplicated); placed
-#   fluid particles must be at least dx/2 apart, and apart from the boxes and the bodies;
+#   fluid particles must not coincide (closer than COINCIDENT dx), and must lie apart from
+#   the boxes and the bodies (particles placed closer than a lattice, as in a perturbed
+#   lattice, are the user's to place);
 # - a body must lie inside a tank's walled faces (touching one is allowed: resting on the
 #   floor), and bodies must not overlap one another;
 # - tanks, walls included, must not overlap or touch (their wall particles would coincide).
 AXES = "xyz"
 #: Slack of the geometric checks [in units of dx], for coordinates rounded by hand.
 TOLERANCE = 1e-6
+#: Placed particles closer than this [in units of dx] coincide: no direction between them.
+COINCIDENT = 1e-6
 #: Lattice layers per axis beyond which a shape is refused outright (1e12: no memory holds
 #: it, and float64 can no longer count the layers exactly much beyond).
 MAX_LAYERS = 1e12
@@ -490,7 +495,10 @@ def _describe_miss(what: str, lo, hi, miss, tanks, up, wall_depth: float, dx: fl
         where = f"outside tank[{t}] {inside}"
     else:
         where = f"{into} {_face_name(t, axis, side, up)}"
-    wall = face - dx if side < 0 else face + dx
+    # the nearest wall particles: dx beyond the face (repulsive walls), dx/2 (the lattice
+    # continued, boundary='dbc', whose walls reach deeper than dx)
+    gap = dx if wall_depth <= dx * (1.0 + 1e-9) else 0.5 * dx
+    wall = face - gap if side < 0 else face + gap
     return (f"{what}, {where}: along {a} to {reach:.6g} m, beyond the face at {a} = "
             f"{face:.6g} m (wall particles at {a} = {wall:.6g} m); {rule}")
 
@@ -652,33 +660,36 @@ def _check_fluid_particles(scene: Scene, lattices, tanks, up, wall_depth: float,
 
 
 def check_placed_particles(scene: Scene, x: np.ndarray) -> None:
-    """Refuse placed fluid particles x (n, d), about to be added to the scene, closer than
-    dx/2 to one another or to those placed before (once, when they are added: about 3 s
-    per million particles in 3D)."""
+    """Refuse placed fluid particles x (n, d), about to be added to the scene, that coincide
+    (closer than COINCIDENT dx) with one another or with those placed before (once, when
+    they are added: about 3 s per million particles in 3D)."""
     dx = scene.dx
     arrays = [part.x for part in scene.fluid_particles] + [x]
     owner = np.concatenate([np.full(len(a), i) for i, a in enumerate(arrays)])
     row = np.concatenate([np.arange(len(a)) for a in arrays])
     every = np.concatenate(arrays)
-    pair = closest_pair_within(every, 0.5 * dx)
+    pair = closest_pair_within(every, COINCIDENT * dx, cell=0.5 * dx)
     if pair is not None:
         a, b = pair
         distance = float(np.linalg.norm(every[a] - every[b]))
         raise _refuse(f"fluid_particles[{owner[b]}]", f"{len(arrays[owner[b]])} particles",
                       f"row {row[b]} at {_fmt(every[b])} is {distance:.3g} m from "
                       f"fluid_particles[{owner[a]}] row {row[a]} at {_fmt(every[a])}; "
-                      f"expected particles at least dx/2 = {0.5 * dx:g} m apart (coincident "
-                      "particles have no pressure gradient between them)")
+                      f"expected particles that do not coincide (at least {COINCIDENT:g} dx = "
+                      f"{COINCIDENT * dx:.3g} m apart: coincident particles have no direction "
+                      "between them)")
 
 
-def closest_pair_within(x: np.ndarray, radius: float) -> tuple[int, int] | None:
+def closest_pair_within(x: np.ndarray, radius: float,
+                        cell: float | None = None) -> tuple[int, int] | None:
     """A pair (a, b), a < b, of the points x (n, d) closer than `radius`, the one with the
-    lowest b then a; None if there is none. Cells of side `radius` hashed in sorted order,
-    so O(3^d n m) for at most m points in a cell."""
+    lowest b then a; None if there is none. Cells of side max(radius, cell) hashed in sorted
+    order, so O(3^d n m) for at most m points in a cell."""
     n, dim = x.shape
     if n < 2:
         return None
-    cell = np.floor((x - x.min(axis=0)) / radius).astype(np.int64)
+    side = radius if cell is None else max(radius, cell)
+    cell = np.floor((x - x.min(axis=0)) / side).astype(np.int64)
     dims = cell.max(axis=0) + 3
     if float(np.prod(dims.astype(float))) > 2.0**62:  # too sparse to key: compare all
         order = np.argsort(x[:, 0], kind="stable")

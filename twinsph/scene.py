@@ -484,8 +484,9 @@ class Scene:
         if g > high:
             raise _fail("gravity", gravity, f"|g| = {g:g} is outside {low:g} .. {high:g} "
                         "(SI units): not a physical scale")
-        if any(box.hydrostatic for box in self.fluid_boxes):
-            _require_axis_gravity(gravity)
+        for i, box in enumerate(self.fluid_boxes):
+            if box.hydrostatic:
+                _require_axis_gravity(f"fluid_box[{i}].hydrostatic", gravity)
         kernel = p.get("kernel", "wendland")
         h_over_dx = p.get("h_over_dx") or DEFAULT_H_OVER_DX[kernel]
         nu = p.get("nu", 0.0)
@@ -615,11 +616,11 @@ def up_direction(gravity) -> tuple[int, int]:
     return axes[0], (-1 if gravity[axes[0]] > 0 else 1)
 
 
-def _require_axis_gravity(gravity) -> None:
+def _require_axis_gravity(name: str, gravity) -> None:
     """A hydrostatic start needs gravity along an axis (or none): the box's face opposite
     to it is then the free surface, level under gravity."""
     if sum(1 for g in gravity if g != 0.0) > 1:
-        raise _fail("fluid_box.hydrostatic", True,
+        raise _fail(name, True,
                     f"gravity={tuple(gravity)!r} is not along an axis, so no face of the box is "
                     "a level free surface: give gravity along one axis, or hydrostatic=False")
 
