@@ -1,13 +1,17 @@
 """The scene model: what a user builds, checked field by field, in SI units.
 
 Everything here is in SI units: metres, seconds, kilograms, pascals. The vertical axis is y
-in 2D and in 3D (gravity points along -y by default); in 3D z is the second horizontal axis.
+in 2D and in 3D (gravity points along -y by default; given along another axis, the default
+c0, the hydrostatic start and the tanks' open face follow it); in 3D z is the second
+horizontal axis.
 
 A `Scene` collects fluid boxes, tanks and rigid bodies plus the scheme's parameters. Each
 parameter has a physical default derived from the scene (see `PARAMETER_DOCS`), may be
 overridden in the constructor or with `Scene.set`, and is checked when it is set: a bad value
-raises `ValueError` naming the field, the value and what is valid. `Scene.resolve()` turns
-the defaults into numbers; `twinsph.geometry.build_particles` turns the shapes into particles.
+raises `ValueError` naming the field, the value and what is valid. `Scene.resolve()` checks
+the whole scene (shapes in conflict, scales that are not physical) before anything is
+allocated and turns the defaults into numbers; `twinsph.geometry.build_particles` turns the
+shapes into particles, and `estimate_scene` counts them, and a run's steps, beforehand.
 """
 
 from __future__ import annotations
@@ -318,8 +322,10 @@ class Scene:
         """Fill the box [lo, hi] with fluid particles on a lattice of spacing dx.
 
         Particles sit at lo + (i + 1/2) dx. `hydrostatic=True` starts them with the density
-        of still water below the box's top (FORMULAS.md section 3), so the column starts in
-        equilibrium under gravity.
+        of still water below the box's top, its face opposite to gravity (FORMULAS.md
+        section 3), so the column starts in equilibrium under gravity (which must then point
+        along an axis). `velocity` is dim numbers (a tuple or a NumPy array); `hydrostatic` is
+        True or False. How boxes may meet tanks, bodies and one another: `Scene.resolve`.
         """
         name = f"fluid_box[{len(self.fluid_boxes)}]"
         lo_v, hi_v = _box(name, lo, hi, self.dim)
@@ -355,9 +361,11 @@ class Scene:
     def add_tank(self, lo, hi) -> Scene:
         """An open-top tank whose inside is the box [lo, hi]: fluid may fill it up to its faces.
 
-        The wall particles sit one spacing dx outside the faces (floor at lo[1] - dx, side
-        walls at lo - dx and hi + dx on the other axes), near where the repulsive force holds
-        the first fluid layer, and carry unit normals pointing into the tank.
+        Its top, left open, is the face opposite to gravity's largest component (+y by
+        default; `Scene.up`). The wall particles sit one spacing dx outside the other faces
+        (under the default gravity: floor at lo[1] - dx, side walls at lo - dx and hi + dx on
+        the other axes), near where the repulsive force holds the first fluid layer, and
+        carry unit normals pointing into the tank.
         """
         lo_v, hi_v = _box("tank", lo, hi, self.dim)
         self.tanks.append(Tank(lo_v, hi_v))
