@@ -31,6 +31,7 @@ from numba import njit
 from twinsph.gauges import Gauges, kinetic_energy, pressure_at
 from twinsph.grid import make_grid
 from twinsph.particles import BODY, FLUID, LOST, WALL
+from twinsph.reference.arrays import SurfaceFrames
 from twinsph.reference.boundary import boundary_strength, monaghan_phi
 from twinsph.reference.table import build_table, table_pairs
 
@@ -79,6 +80,7 @@ def _boundary_potential(pairs, x, m, kind, body_id, normal, tangent1, tangent2, 
                         curved, h, beta):
     total = 0.0
     rak = np.empty(x.shape[1])
+    frames = SurfaceFrames(normal, tangent1, tangent2, spacing, curved)
     for j in range(pairs.shape[0]):
         a, k = pairs[j, 0], pairs[j, 1]
         ka, kk = kind[a], kind[k]
@@ -93,8 +95,7 @@ def _boundary_potential(pairs, x, m, kind, body_id, normal, tangent1, tangent2, 
             y += rak[d] * normal[k, d]
         if y <= 0.0 or y >= 2.0 * h:
             continue
-        strength = boundary_strength(rak, k, normal, tangent1, tangent2, spacing, curved, h,
-                                     beta)
+        strength = boundary_strength(rak, k, frames, h, beta)
         chi = strength / (beta / y * monaghan_phi(y / h))
         total += m[a] * m[k] / (m[a] + m[k]) * chi * beta * phi_over_q_integral(y / h)
     return total

@@ -170,6 +170,7 @@ def test_boundary_potential_falls_at_the_rate_the_wall_pushes():
     walls put on it along y (m_a sum_k m_k/(m_a + m_k) Gamma chi n_k.y), and U is zero once
     it is 2h from every wall particle."""
     from twinsph import cases
+    from twinsph.reference.arrays import SurfaceFrames
     from twinsph.reference.boundary import boundary_strength
 
     from .monitor import boundary_potential
@@ -194,11 +195,12 @@ def test_boundary_potential_falls_at_the_rate_the_wall_pushes():
         slope = (potential(y + eps) - potential(y - eps)) / (2 * eps)
         particles.x[a] = [x0[0], y]
         push = 0.0
+        frames = SurfaceFrames(particles.normal, particles.tangent1, particles.tangent2,
+                               particles.spacing, particles.curved)
         for k in np.flatnonzero(particles.kind == WALL):
             rak = particles.x[a] - particles.x[k]
             push += particles.m[k] / (particles.m[a] + particles.m[k]) * boundary_strength(
-                rak, k, particles.normal, particles.tangent1, particles.tangent2,
-                particles.spacing, particles.curved, params.h, beta) * particles.normal[k, 1]
+                rak, k, frames, params.h, beta) * particles.normal[k, 1]
         assert -slope == pytest.approx(particles.m[a] * push, rel=1e-5), height
     particles.x[a] = [x0[0], floor_y + 2.01 * params.h]
     assert boundary_potential(particles, params) == 0.0

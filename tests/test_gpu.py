@@ -499,11 +499,16 @@ def test_float32_one_pass_dam_break_runs_through_with_the_lagged_diffusion():
 
 
 def test_scene_too_large_for_device_raises_memory_error(monkeypatch):
-    """Before allocating, the backend compares its estimate with the free device memory."""
+    """Before allocating, the backend compares its estimate with the free device memory
+    (and, before the backend is built, twinsph.estimate does: its refusal is skipped here
+    so that the backend's own check is the one tried)."""
     import cupy
+
+    from twinsph import driver
 
     free = 1 << 20
     monkeypatch.setattr(cupy.cuda.runtime, "memGetInfo", lambda: (free, 80 << 30))
+    monkeypatch.setattr(driver, "check_memory", lambda estimate: None)
     with pytest.raises(MemoryError) as caught:
         Simulation(cases.get("dam-break", 2), backend="gpu")
     message = str(caught.value)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import numbers
 import signal
 import threading
 import time
@@ -26,8 +25,8 @@ from .faults import NO_FAULT, SimulationFault
 from .geometry import build_particles, default_domain
 from .particles import BODY, FLUID, WALL, Particles
 from .plan import STAGES, StagePlan, make_plan
-from .recorder import Recorder
-from .scene import VERLET_EULER_EVERY, Parameters, Scene
+from .recorder import MAX_CHECKPOINTS, MAX_SAMPLES, MAX_SNAPSHOTS, Recorder, check_interval
+from .scene import VERLET_EULER_EVERY, Parameters, Scene, check_run_settings, require_scene
 
 
 @dataclass
@@ -88,10 +87,7 @@ class Simulation:
                  cuda_graphs: bool = False):
         """`cuda_graphs`: on the GPU, replay the steps of scenes under 5e5 particles from
         captured CUDA graphs (gpu/graph.py; 8-11% faster on small scenes, the same bits)."""
-        if not isinstance(scene, Scene):
-            raise ValueError(f"scene={scene!r} is not valid: expected a twinsph.Scene "
-                             "(a shipped case: twinsph.cases.get(name))")
-        self.scene = scene
+        self.scene = require_scene(scene)
         params = scene.resolve()
         # before any work: a backend that cannot run the scene, or a scene that cannot fit
         # the host's memory, is refused here
@@ -142,10 +138,9 @@ class Simulation:
         """A `twinsph.estimate.RunEstimate` of running `scene` to `t_end` [s] on `backend`:
         particles, memory, steps and a wall-time range, from the shapes alone (nothing is
         allocated)."""
-        if not isinstance(scene, Scene):
-            raise ValueError(f"scene={scene!r} is not valid: expected a twinsph.Scene")
-        _check_t_end(t_end)
-        return estimate_run(scene, t_end, resolve_backend(backend)[0], precision)
+        t_end, _ = check_run_settings(t_end)
+        return estimate_run(require_scene(scene), t_end, resolve_backend(backend)[0],
+                            precision)
 
     def timings(self, since: float | None = None) -> tuple[dict[str, float], float, float]:
         """(stage times [s], compile time [s], compile time in stage calls that began at or
@@ -314,7 +309,7 @@ class Simulation:
     def run(self, t_end: float, recorder: Recorder | None = None, progress: bool = True,
             max_steps: int | None = None) -> None:
         """Advance to t >= t_end (or max_steps more steps), sampling into `recorder`."""
-        _check_t_end(t_end)
+        t_end, max_steps = check_run_settings(t_end, max_steps)
         bar = None
         if progress:
             from tqdm.auto import tqdm
@@ -385,37 +380,6 @@ class Simulation:
         )
 
 
-#: A run writes at most this many snapshots (t_end / output_interval).
-MAX_SNAPSHOTS = 10_000
-
-
-def _check_run_options(out, output_interval, checkpoint_interval, max_steps, t_end) -> None:
-    """The options of `simulate` that are not the scene's, checked before any work."""
-    for name, value in (("output_interval", output_interval),
-                        ("checkpoint_interval", checkpoint_interval)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
-                                  or not (math.isfinite(value) and value > 0)):
-            raise ValueError(f"{name}={value!r} is not valid: expected a finite time > 0 [s]")
-    if checkpoint_interval is not None and out is None:
-        raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid without "
-                         "out=: checkpoints are written in the output folder")
-    if output_interval is not None and t_end / output_interval > MAX_SNAPSHOTS:
-        raise ValueError(f"output_interval={output_interval!r} is not valid: it would write "
-                         f"{t_end / output_interval:.3g} snapshots over t_end={t_end!r} s, "
-                         f"expected at most {MAX_SNAPSHOTS} (output_interval >= "
-                         f"{t_end / MAX_SNAPSHOTS:.3g} s)")
-    if max_steps is not None and (isinstance(max_steps, bool)
-                                  or not isinstance(max_steps, numbers.Integral) or max_steps < 0):
-        raise ValueError(f"max_steps={max_steps!r} is not valid: expected an integer >= 0 "
-                         "(or None: no limit)")
-
-
-def _check_t_end(t_end) -> None:
-    if not (isinstance(t_end, int | float) and not isinstance(t_end, bool)
-            and math.isfinite(t_end) and t_end >= 0):
-        raise ValueError(f"t_end={t_end!r} is not valid: expected a finite time >= 0 [s]")
-
-
 @contextlib.contextmanager
 def _ctrl_c_between_steps():
     """Ctrl-C during a run is held until the step in progress (and the rest of the read
@@ -480,8 +444,16 @@ def simulate(
     from .checkpoint import check_restart, read_checkpoint
     from .output import RunWriter, check_output_folder
 
-    _check_t_end(t_end)
-    _check_run_options(out, output_interval, checkpoint_interval, max_steps, t_end)
+    t_end, max_steps = check_run_settings(t_end, max_steps)
+    if restart is None and scene is not None:
+        require_scene(scene)
+    sample_interval = check_interval("sample_interval", sample_interval, t_end, MAX_SAMPLES)
+    output_interval = check_interval("output_interval", output_interval, t_end, MAX_SNAPSHOTS)
+    checkpoint_interval = check_interval("checkpoint_interval", checkpoint_interval, t_end,
+                                         MAX_CHECKPOINTS)
+    if checkpoint_interval is not None and out is None:
+        raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid without "
+                         "out=: checkpoints are written in the output folder")
     if out is not None:
         check_output_folder(Path(out))
     estimate = None
@@ -493,9 +465,6 @@ def simulate(
             case, case_params = sim.saved_case
     elif scene is None:
         raise ValueError("scene=None is not valid: give a scene, or restart= a checkpoint")
-    elif not isinstance(scene, Scene):
-        raise ValueError(f"scene={scene!r} is not valid: expected a twinsph.Scene (a shipped "
-                         "case: twinsph.cases.get(name))")
     else:
         estimate = estimate_run(scene, t_end, resolve_backend(backend)[0], precision)
         check_estimate(estimate, allow_long=allow_long, max_steps=max_steps)
