@@ -146,12 +146,16 @@ class ParallelBackend(ReferenceBackend):
         self.run_blocks(loops.density_block, self.blocks, state, table, phys, rates)
         self.run_blocks(loops.update_block, self.even_blocks, state, table, phys, density_step,
                         rates)
+        if phys.adami:
+            self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys)
 
     def force_stage(self, state, frames, table, phys, rates) -> None:
         self.run_blocks(loops.force_block, self.blocks, state, frames, table, phys, rates)
 
     def pressure_stage(self, state, table, phys) -> None:
         self.run_blocks(loops.pressure_block, self.even_blocks, state, table, phys)
+        if phys.adami:
+            self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys)
 
     def advect_stage(self, phase, dt, damping, max_move, motion, start, rank, phys) -> int:
         if phase == FORCES_ONLY:

@@ -18,7 +18,12 @@ from numba import njit
 
 from ..particles import LOST
 from ..reference.advect import NONE_FAR, advect_particle
-from ..reference.density import density_of, tait_pressure_of, update_density_pressure
+from ..reference.density import (
+    density_of,
+    tait_pressure_of,
+    update_density_pressure,
+    wall_pressure_of,
+)
 from ..reference.force import force_of
 from ..reference.table import cell_hash_of, new_scratch
 
@@ -43,6 +48,14 @@ def pressure_block(first, last, state, table, phys):
     """`tait_pressure_of` particles first..last-1 (reference/density.py)."""
     for a in range(first, last):
         tait_pressure_of(a, state, table, phys)
+
+
+@njit(cache=True, nogil=True)
+def wall_pressure_block(first, last, state, table, phys):
+    """`wall_pressure_of` particles first..last-1 (reference/density.py, boundary 'adami')."""
+    scratch = new_scratch(state.x.shape[1])
+    for a in range(first, last):
+        wall_pressure_of(a, state, table, phys, scratch)
 
 
 @njit(cache=True, nogil=True)

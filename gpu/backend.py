@@ -57,6 +57,9 @@ class GpuBackend:
                  cuda_graphs: bool = False) -> None:
         import cupy
 
+        if plan.adami:
+            raise ValueError("boundary='adami' is not valid on backend='gpu' yet: it runs on "
+                             "the CPU backends ('reference', 'parallel')")
         self.cuda_graphs = bool(cuda_graphs)
         precision = "float32" if precision is None else precision
         if precision not in PRECISIONS:

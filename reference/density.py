@@ -8,10 +8,12 @@ function, in this order (docs/theory.md sections 2 and 5):
     density_diffusion   + delta h c0 V_b 2 (rho_a - rho_b) r_ab . grad_a W_ab / r_ab^2
                         (Molteni & Colagrossi 2009; less its hydrostatic part, Fourtakas et
                         al. 2019)
-then tait_pressure. Walls and bodies act through the force, except dynamic boundary
-particles (boundary 'dbc', Crespo et al. 2007): a wall particle is a continuity neighbour of
-the fluid, and its own density follows the continuity equation of the fluid around it
-(`wall_density_rate`).
+then tait_pressure. Walls and bodies act through the force, except walls that carry
+pressure, which are continuity neighbours of the fluid at rest: dynamic boundary particles
+(boundary 'dbc', Crespo et al. 2007), whose own density follows the continuity equation of
+the fluid around them (`wall_density_rate`), or the generalised wall of Adami, Hu & Adams
+(2012) (boundary 'adami'), whose pressure is extrapolated from the fluid around them each
+time the fluid's is computed (`wall_pressure`).
 """
 
 import numpy as np
@@ -104,10 +106,10 @@ def density_sums(a, state, table, phys, rates, scratch):
         b = head[cells[c]]
         while b >= 0:
             fluid_b = kind[b] == FLUID
-            if b != a and (fluid_b or (kind[b] == WALL and phys.dbc)):
+            if b != a and (fluid_b or (kind[b] == WALL and phys.pressure_walls)):
                 r2 = pair_vector(x, a, b, periodic, box_length, rab)
                 if r2 < support2 and not fluid_b:
-                    # a dynamic boundary particle: in the continuity sum as a particle at
+                    # a wall that carries pressure: in the continuity sum as a particle at
                     # rest, with no diffusion (not a fluid neighbour)
                     f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
                                         phys.grad_norm)
@@ -164,6 +166,52 @@ def wall_density_rate(a, state, table, phys, scratch):
 
 
 @njit(cache=True)
+def wall_pressure(a, state, table, phys, scratch):
+    """Wall particle a's pressure and density from the fluid around it (Adami, Hu & Adams
+    2012, eq. 27): p_w = [sum_f p_f W_wf + (g - a_w) . sum_f rho_f r_wf W_wf] / sum_f W_wf,
+    r_wf = r_w - r_f, with a_w = 0 (the walls stand still); no lower than p_background (a
+    wall that pulled on the fluid would suck it in, as DualSPHysics bounds its boundary
+    densities at rho0), and p_background where no fluid is near. The density is the Tait
+    equation's inverse, rho_w = rho0 [(p_w - p_background)/B + 1]^(1/gamma)."""
+    x, rho, p, kind = state.x, state.rho, state.p, state.kind
+    grid = table.grid
+    head, next_in_cell, cells = table.head, table.next_in_cell, scratch.cells
+    rab = scratch.rab
+    support2 = phys.support * phys.support
+    weights = 0.0
+    pressure_sum = 0.0
+    head_sum = 0.0  # g . sum_f rho_f r_wf W_wf
+    n_near = neighbour_cells(table.cell_of[a], grid, cells)
+    for c in range(n_near):
+        b = head[cells[c]]
+        while b >= 0:
+            if kind[b] == FLUID:
+                r2 = pair_vector(x, a, b, grid.periodic, grid.box_length, rab)
+                if r2 < support2:
+                    w = kernel_w(phys.kernel_id, np.sqrt(r2) * phys.inv_h, phys.alpha_d)
+                    weights += w
+                    pressure_sum += p[b] * w
+                    g_dot_r = 0.0
+                    for k in range(x.shape[1]):
+                        g_dot_r += phys.gravity[k] * rab[k]
+                    head_sum += rho[b] * g_dot_r * w
+            b = next_in_cell[b]
+    p_w = phys.p_background
+    if weights > 0.0:
+        p_w = max((pressure_sum + head_sum) / weights, phys.p_background)
+    p[a] = p_w
+    rho[a] = phys.rho0 * ((p_w - phys.p_background) / phys.B + 1.0) ** (1.0 / phys.gamma)
+
+
+@njit(cache=True)
+def wall_pressure_of(a, state, table, phys, scratch):
+    """`wall_pressure` of particle a if it is a wall particle in the table (boundary
+    'adami')."""
+    if state.kind[a] == WALL and table.cell_of[a] >= 0:
+        wall_pressure(a, state, table, phys, scratch)
+
+
+@njit(cache=True)
 def density_of(a, state, table, phys, rates, scratch):
     """Particle a's sums (`density_sums` for a fluid particle, `wall_density_rate` for a
     dynamic boundary particle; nothing for the others)."""
@@ -212,24 +260,33 @@ def tait_pressure_of(a, state, table, phys):
 def compute_density_pressure(state: PairState, table: Table, phys, density_step,
                              rates: DensityRates):
     """Density and pressure of every fluid particle (and, with phys.dbc, of every dynamic
-    boundary particle).
+    boundary particle; with phys.adami, then every wall particle's from the fluid's).
 
     state, table: reference/arrays.py; phys: reference/physics.py; density_step [s], the
     part of the step the new continuity rate still has to carry the density (dt/2 after
     velocity Verlet's drift, 0 otherwise), applied before the pressure so that the force
     sees p(rho) at the positions' time level. Writes `rates` (drho [kg/m^3/s] or rho_new,
-    n_fluid_neighbours, shift [m]), then rho and p [Pa] of `state`. Two loops: every sum
-    reads the neighbours' densities as they were before any is updated.
+    n_fluid_neighbours, shift [m]), then rho and p [Pa] of `state`. Separate loops: every
+    sum reads the neighbours' densities as they were before any is updated, and a wall's
+    pressure the fluid's after.
     """
     scratch = new_scratch(state.x.shape[1])
     for a in range(state.x.shape[0]):
         density_of(a, state, table, phys, rates, scratch)
     for a in range(state.x.shape[0]):
         update_density_pressure(a, state, table, phys, density_step, rates)
+    if phys.adami:  # from the fluid's new pressures
+        for a in range(state.x.shape[0]):
+            wall_pressure_of(a, state, table, phys, scratch)
 
 
 @njit(cache=True)
 def tait_pressures(state: PairState, table: Table, phys):
-    """`tait_pressure_of` every particle."""
+    """`tait_pressure_of` every particle, then with phys.adami `wall_pressure_of` every
+    particle."""
     for a in range(state.x.shape[0]):
         tait_pressure_of(a, state, table, phys)
+    if phys.adami:
+        scratch = new_scratch(state.x.shape[1])
+        for a in range(state.x.shape[0]):
+            wall_pressure_of(a, state, table, phys, scratch)

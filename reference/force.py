@@ -12,8 +12,9 @@ function, in this order (docs/theory.md sections 4, 6 and 11):
                            v_ab (Morris et al. 1997, Lo & Shao 2002)
     boundary_repulsion     m_k/(m_a + m_k) Gamma(y) chi(x) n_k from a wall or body particle
                            k (Monaghan 2005, reference/boundary.py)
-and gravity. b runs over the fluid neighbours and, with boundary 'dbc', the wall particles,
-pressure neighbours at rest with their own density and pressure (Crespo et al. 2007). With
+and gravity. b runs over the fluid neighbours and, with walls that carry pressure (boundary
+'dbc', Crespo et al. 2007; 'adami', Adami et al. 2012), the wall particles, pressure
+neighbours at rest with their own density and pressure. With
 the one-pass integrator ('verlet-dualsphysics') the same walk also sums the density rate's
 terms (reference/density.py `continuity` and `density_diffusion`).
 
@@ -136,7 +137,7 @@ def fluid_force_sums(a, state, frames, table, phys, rates, scratch):
                 kb = kind[b]
                 if r2 >= support2:
                     pass
-                elif kb == FLUID or (kb == WALL and phys.dbc):
+                elif kb == FLUID or (kb == WALL and phys.pressure_walls):
                     f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
                                         phys.grad_norm)
                     vdotr = difference_dot(v, a, b, rab)

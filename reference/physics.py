@@ -46,6 +46,9 @@ class Physics(NamedTuple):
     one_pass: bool  # integrator 'verlet-dualsphysics': the force pass also sums the density rate
     delta_lagged: bool  # one_pass: the diffusion from rho^{n-1} (rho_start), not rho^n
     dbc: bool  # boundary 'dbc': walls carry a density and a pressure (Crespo et al. 2007)
+    adami: bool  # boundary 'adami': the walls' pressure extrapolated from the fluid (Adami
+    # et al. 2012)
+    pressure_walls: bool  # dbc or adami: walls are pressure neighbours of the fluid
 
 
 def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physics:
@@ -87,4 +90,6 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         delta_lagged=(params.delta_lagged and params.integrator == "verlet-dualsphysics"
                       and params.density_method == "continuity" and params.delta > 0),
         dbc=params.boundary == "dbc" and has_walls,
+        adami=params.boundary == "adami" and has_walls,
+        pressure_walls=params.boundary in ("dbc", "adami") and has_walls,
     )

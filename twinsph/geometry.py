@@ -275,7 +275,7 @@ def build_particles(scene: Scene, params: Parameters) -> tuple[Particles, Bodies
         add(part.x, part.v, np.full(len(part.x), params.rho0), m_fluid, FLUID, -1,
             no_frame(len(part.x)))
     for tank in scene.tanks:
-        if params.boundary == "dbc":
+        if params.boundary in ("dbc", "adami"):  # layers a support deep
             layers = math.ceil(params.support / dx - 1e-9)
             x = tank_layers(tank.lo, tank.hi, dx, layers, up)
             rho = wall_densities(params, x, scene.fluid_boxes, layers * dx, up)
@@ -806,7 +806,7 @@ def count_particles(scene: Scene, params: Parameters) -> dict[str, int]:
     fluid += sum(len(part.x) for part in scene.fluid_particles)
     wall = 0
     for tank in scene.tanks:
-        if params.boundary == "dbc":
+        if params.boundary in ("dbc", "adami"):  # layers a support deep
             layers = math.ceil(params.support / dx - 1e-9)
             outer_lo, outer_hi = _outer_box(tank.lo, tank.hi, layers * dx, up)
             counts = lattice_counts(outer_lo, outer_hi, dx)

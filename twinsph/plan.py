@@ -27,12 +27,19 @@ class StagePlan:
     terms: dict[str, list[str]] = field(default_factory=dict)
     #: boundary 'dbc': the walls carry a density and a pressure (no Monaghan wall force)
     dbc: bool = False
+    #: boundary 'adami': the walls' pressure extrapolated from the fluid (no wall force)
+    adami: bool = False
+
+    @property
+    def pressure_walls(self) -> bool:
+        """Whether the walls carry pressure ('dbc' or 'adami') rather than a force."""
+        return self.dbc or self.adami
 
     @property
     def has_frames(self) -> bool:
         """Whether some particle needs a surface frame: the Monaghan (2005) force of walls
-        (not dynamic boundary particles) or of bodies."""
-        return self.has_bodies or (self.has_walls and not self.dbc)
+        (not walls that carry pressure) or of bodies."""
+        return self.has_bodies or (self.has_walls and not self.pressure_walls)
 
     @property
     def stages(self) -> tuple[str, ...]:
@@ -82,7 +89,11 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
     if dbc:
         density_terms.append("dynamic boundary particles' densities by continuity "
                              "(Crespo et al. 2007), no lower than rho0")
+    adami = has_walls and params.boundary == "adami"
     density_terms.append("Tait pressure")
+    if adami:
+        density_terms.append("the walls' pressure extrapolated from the fluid (Adami et al. "
+                             "2012), no lower than p_background")
     if params.shifting:
         density_terms.append("particle shifting vector (Sun et al. 2017)")
     force_terms = ["pressure gradient (symmetric)"]
@@ -92,6 +103,8 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         force_terms.append(f"laminar viscosity (Morris et al. 1997, nu={params.nu})")
     if dbc:
         force_terms.append("dynamic boundary particles' pressure (Crespo et al. 2007)")
+    elif adami:
+        force_terms.append("the walls' extrapolated pressure (Adami et al. 2012)")
     elif has_walls:
         force_terms.append("wall repulsion (Monaghan 2005)")
     if has_bodies:
@@ -120,4 +133,4 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         terms["advect"] = [f"verlet-dualsphysics (Euler step every {VERLET_EULER_EVERY})",
                            "Monaghan & Kos (1999) adaptive time step"]
     return StagePlan(params.dim, params.integrator, params.density_method, has_walls,
-                     has_bodies, terms, dbc)
+                     has_bodies, terms, dbc, adami)

@@ -34,7 +34,7 @@ INTEGRATORS = ("verlet", "predictor-corrector", "verlet-dualsphysics")
 VERLET_EULER_EVERY = 40
 ON_LEAVE = ("stop", "drop")
 #: Wall models: Monaghan (2005) repulsive particles, or dynamic boundary particles (DBC).
-BOUNDARIES = ("repulsive", "dbc")
+BOUNDARIES = ("repulsive", "dbc", "adami")
 BODY_SHAPES = {2: ("circle", "rectangle"), 3: ("sphere", "box")}
 
 #: Default h/dx per kernel (issue 2): Wendland C2 1.5, cubic spline 1.3.
@@ -74,7 +74,9 @@ PARAMETER_DOCS: dict[str, str] = {
     "default) or 'dbc' (dynamic boundary particles, Crespo et al. 2007, as in DualSPHysics: "
     "layers of wall particles, as deep as the kernel's support, that carry a density by the "
     "continuity equation and a pressure into the fluid's momentum equation; integrator "
-    "'verlet' or 'verlet-dualsphysics', continuity density, no bodies for now)",
+    "'verlet' or 'verlet-dualsphysics', continuity density, no bodies for now) or 'adami' "
+    "(the same layers, whose pressure is extrapolated from the fluid around them, Adami, Hu "
+    "& Adams 2012, as in PySPH; continuity density, no bodies, the CPU backends for now)",
     "density_band": "largest allowed |rho/rho0 - 1| before the run stops; default 0.5",
     "shifting": "particle shifting of Sun et al. (2017) for flows without a free surface: "
     "dr = -CFL Ma (2h)^2 sum_b V_b [1 + 0.2 (W_ab/W(dx))^4] grad W_ab, Ma = u_ref/c0; "
@@ -532,6 +534,17 @@ class Scene:
                 raise _fail("boundary", "dbc",
                             "a scene with bodies needs boundary='repulsive' (no body-wall "
                             "contact through dynamic boundary particles yet)")
+        if p.get("boundary") == "adami":
+            if not self.tanks:
+                raise _fail("boundary", "adami", "the scene has no tank walls to build")
+            if p.get("density_method", "continuity") != "continuity":
+                raise _fail("density_method", p["density_method"],
+                            "boundary='adami' needs 'continuity' (the walls are not in the "
+                            "summed density)")
+            if self.bodies:
+                raise _fail("boundary", "adami",
+                            "a scene with bodies needs boundary='repulsive' (bodies do not "
+                            "carry an extrapolated pressure yet)")
         if p.get("delta_lagged") and integrator != "verlet-dualsphysics":
             raise _fail("delta_lagged", True,
                         f"integrator {integrator!r} has no previous step's densities: "
@@ -546,7 +559,7 @@ class Scene:
         from .geometry import check_geometry  # geometry builds on this module
 
         wall_depth = self.dx
-        if p.get("boundary") == "dbc":
+        if p.get("boundary") in ("dbc", "adami"):
             wall_depth = math.ceil(2.0 * h_over_dx - 1e-9) * self.dx
         check_geometry(self, wall_depth)
         c0 = p.get("c0")
