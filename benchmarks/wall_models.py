@@ -1,6 +1,7 @@
-"""The two wall models side by side: each validation case's main error and run time at several
-resolutions, with the repulsive walls (the default) and with dynamic boundary particles
-(boundary='dbc').
+"""The wall models side by side: each validation case's main error and run time at several
+resolutions, with the repulsive walls (the default), dynamic boundary particles
+(boundary='dbc', Crespo et al. 2007) and the generalised wall (boundary='adami', Adami et al.
+2012; the CPU backends only).
 
     python -m benchmarks.wall_models [--cases dam-break dam-break-square]
         [--resolutions 10 15 20] [--backend reference|parallel|gpu] [--out DIR_OR_FILE]
@@ -20,16 +21,17 @@ from benchmarks import validation_cases
 from benchmarks.record import run_record, write_record
 from benchmarks.runner import run_validation
 
-WALL_MODELS = {"repulsive": {}, "dbc": {"boundary": "dbc"}}
+WALL_MODELS = {"repulsive": {}, "dbc": {"boundary": "dbc"}, "adami": {"boundary": "adami"}}
 
 
-def run(cases, resolutions, backend: str) -> list[dict]:
+def run(cases, resolutions, backend: str, models=tuple(WALL_MODELS)) -> list[dict]:
     rows = []
     for name in cases:
         vcase = validation_cases.get(name)
         t_end = vcase.sweep_t_end or vcase.t_end
         for resolution in resolutions:
-            for model, overrides in WALL_MODELS.items():
+            for model in models:
+                overrides = WALL_MODELS[model]
                 record = run_validation(vcase, resolution, backend, None, overrides=overrides,
                                         t_end=t_end)
                 error = (record.metrics.get(vcase.primary, math.nan) if record.fault is None
@@ -50,11 +52,13 @@ def main(argv=None) -> int:
     parser.add_argument("--backend", choices=("reference", "parallel", "gpu"),
                         default="reference",
                         help="gpu: the case's default precision (float32)")
+    parser.add_argument("--boundaries", nargs="+", choices=tuple(WALL_MODELS),
+                        default=list(WALL_MODELS))
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
     record = run_record("wall_models", with_card=args.backend == "gpu")
     record["backend"] = args.backend
-    record["rows"] = run(args.cases, args.resolutions, args.backend)
+    record["rows"] = run(args.cases, args.resolutions, args.backend, args.boundaries)
     path = write_record(record, args.out, "wall_models")
     print(f"wrote {path}")
     return 0
