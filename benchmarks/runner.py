@@ -51,7 +51,7 @@ class RunRecord:
 
 
 def default_precision(backend: str) -> str:
-    return "float64" if backend == "reference" else "float32"
+    return "float32" if backend == "gpu" else "float64"
 
 
 def run_validation(vcase: ValidationCase, resolution: int, backend: str = "reference",
