@@ -218,10 +218,11 @@ def test_wall_models_runs_each_case_with_both_walls(tmp_path):
     assert main(["--cases", "dam-break-square", "--resolutions", "6", "--out", str(out)]) == 0
     record = json.loads(out.read_text())
     rows = {r["boundary"]: r for r in record["rows"]}
-    assert set(rows) == {"repulsive", "dbc"} and record["git_commit"]
+    assert set(rows) == {"repulsive", "dbc", "adami"} and record["git_commit"]
     for row in rows.values():
         assert row["fault"] is None and 0 <= row["error"] < 1
     assert rows["dbc"]["particles"] > rows["repulsive"]["particles"]
+    assert rows["adami"]["particles"] == rows["dbc"]["particles"]  # the same layers
 
 
 def test_compile_check_covers_every_stage_and_reads_the_registers(tmp_path):

@@ -88,10 +88,10 @@ def test_a_run_samples_its_gauges_and_writes_them_to_gauges_csv(tmp_path):
     np.testing.assert_allclose(written, table, rtol=1e-15)
     header = (tmp_path / "gauges.csv").read_text().splitlines()[0]
     assert header == ",".join(names)
-    probe = result.gauges["p(0.2, 0.1) [Pa]"]
+    probe = result.gauges["p_0 [Pa]"]  # the probe at (0.2, 0.1)
     assert abs(probe[0] - 1000 * G * 0.3) < 0.01 * 1000 * G * 0.4, probe
     assert np.all(np.isfinite(probe)), probe
-    np.testing.assert_allclose(result.gauges["height at x=0.2 [m]"], 0.4, atol=0.02)
+    np.testing.assert_allclose(result.gauges["height_0 [m]"], 0.4, atol=0.02)  # at x = 0.2
 
 
 @pytest.mark.slow
