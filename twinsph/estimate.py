@@ -1,8 +1,8 @@
 """An estimate before the work: particles, memory, steps and time of a run, from the scene
 alone (nothing is allocated), and the refusals it allows.
 
-- particles: each fluid box's lattice (an upper bound: bodies displace some), the placed
-  fluid, each tank's wall lattices (twinsph/geometry.py's rules) and each body's surface;
+- particles: what twinsph/geometry.py builds, counted from the shapes without building them
+  (`count_particles`);
 - memory on the host: the scene's particle and body arrays (their fields in
   twinsph/particles.py) and, on the reference and parallel backends, the backend's own
   arrays, REFERENCE_BYTES_PER_PARTICLE (counted from a built ReferenceBackend, checked in
@@ -25,6 +25,7 @@ import math
 import os
 from dataclasses import asdict, dataclass
 
+from .geometry import count_particles
 from .scene import Parameters, Scene
 
 #: Host bytes per particle of the reference backend's own arrays (its copy of the particles
@@ -56,7 +57,7 @@ class RunEstimate:
     """What a run will take, estimated before it starts (SI units, bytes)."""
 
     backend: str
-    particles: int  # fluid (an upper bound) + wall + body
+    particles: int  # fluid + wall + body
     fluid: int
     wall: int
     body: int
@@ -78,7 +79,7 @@ class RunEstimate:
             if self.device_free is not None:
                 memory += f" of {_size(self.device_free)} free"
         low, high = self.seconds
-        return (f"estimate: ~{self.particles} particles ({self.fluid} fluid at most, "
+        return (f"estimate: ~{self.particles} particles ({self.fluid} fluid, "
                 f"{self.wall} wall, {self.body} body), {self.cells} cells; memory {memory}; "
                 f">= {self.steps} steps (dt <= {self.dt:.3g} s); "
                 f"{_duration(low)} to {_duration(high)} on {self.backend}")
@@ -102,56 +103,6 @@ def _duration(seconds: float) -> str:
 
 
 # ----------------------------------------------------------------- counting, not building
-def _lattice_count(lo, hi, dx: float) -> int:
-    """Points of twinsph.geometry.lattice_points in [lo, hi], without making them."""
-    return math.prod(max(1, int(round((b - a) / dx))) for a, b in zip(lo, hi, strict=True))
-
-
-def _face_count(lengths, dx: float) -> int:
-    """Points of a flat face lattice spanning `lengths`, edges included, spacing <= dx."""
-    return math.prod(math.ceil(length / dx - 1e-9) + 1 for length in lengths)
-
-
-def _box_surface_count(lo, hi, dx: float, open_top: bool) -> int:
-    size = [b - a for a, b in zip(lo, hi, strict=True)]
-    count = 0
-    for axis in range(len(size)):
-        others = [size[a] for a in range(len(size)) if a != axis]
-        count += (1 if open_top and axis == 1 else 2) * _face_count(others, dx)
-    return count
-
-
-def count_particles(scene: Scene, params: Parameters) -> tuple[int, int, int]:
-    """(fluid, wall, body) particle counts of `scene`, from its shapes alone; the fluid is
-    an upper bound (bodies displace some)."""
-    dx = scene.dx
-    fluid = sum(_lattice_count(b.lo, b.hi, dx) for b in scene.fluid_boxes)
-    fluid += sum(len(part.x) for part in scene.fluid_particles)
-    wall = 0
-    for tank in scene.tanks:
-        if params.boundary == "dbc":
-            layers = math.ceil(params.support / dx - 1e-9)
-            outer_lo = [a - layers * dx for a in tank.lo]
-            outer_hi = [b + layers * dx for b in tank.hi]
-            outer_hi[1] = tank.hi[1]
-            wall += _lattice_count(outer_lo, outer_hi, dx) - _lattice_count(tank.lo, tank.hi, dx)
-        else:
-            lo = [a - dx for a in tank.lo]
-            hi = [b + dx for b in tank.hi]
-            hi[1] = tank.hi[1]
-            wall += _box_surface_count(lo, hi, dx, open_top=True)
-    body = 0
-    for spec in scene.bodies:
-        if spec.shape == "circle":
-            body += max(8, math.ceil(2 * math.pi * spec.size[0] / dx - 1e-9))
-        elif spec.shape == "sphere":
-            body += max(20, math.ceil(4 * math.pi * spec.size[0] ** 2 / dx**2 - 1e-9))
-        else:
-            half = [0.5 * s for s in spec.size]
-            body += _box_surface_count([-h for h in half], half, dx, open_top=False)
-    return fluid, wall, body
-
-
 def _bounds(scene: Scene, params: Parameters) -> tuple[list[float], list[float]]:
     """The domain twinsph.geometry.default_domain would give, from the shapes' bounds."""
     if params.domain is not None:
@@ -236,7 +187,8 @@ def estimate_run(scene: Scene, t_end: float, backend: str = "reference",
     """The `RunEstimate` of running `scene` to `t_end` [s] on `backend` ('reference',
     'parallel' or 'gpu', as resolved), computed from the shapes: nothing is allocated."""
     params = params or scene.resolve()
-    fluid, wall, body = count_particles(scene, params)
+    counts = count_particles(scene, params)  # exact, from the shapes (twinsph/geometry.py)
+    fluid, wall, body = counts["fluid"], counts["wall"], counts["body"]
     n = fluid + wall + body
     cells = count_cells(scene, params)
     dim = scene.dim
