@@ -443,7 +443,7 @@ class Scene:
 
     def fluid_height(self, gravity=None) -> float:
         """Height H of the fluid along the gravity vector [m]: the extent of the fluid's boxes
-        and particles (each particle's cell of side dx) projected on g/|g|, from the highest
+        and particles (each particle's cell of side dx) projected on g/abs(g), from the highest
         point to the lowest; along y when there is no gravity."""
         g = self.gravity() if gravity is None else gravity
         norm = math.sqrt(sum(c * c for c in g))
@@ -713,17 +713,15 @@ def check_run_settings(t_end: Any, max_steps: Any = None) -> tuple[float, int | 
 def estimate_scene(scene: Scene, t_end: float | None = None) -> dict[str, Any]:
     """What a run of `scene` will cost, without allocating its particles.
 
-    Returns a dict:
-      particles, fluid, wall, body : particle counts (int), as `build_particles` makes them
-                                     (twinsph.geometry.count_particles);
-      dt : the time step at the start [s], dt = min(CFL min(h / (c0 + u), sqrt(h / |g|)),
-           0.125 h^2 / nu) (Monaghan & Kos 1999; Morris et al. 1997), with u the flow's
-           speed scale max(u_ref, sqrt(2 |g| H), the largest initial speed);
-      dt_limit : which term sets dt: 'sound speed', 'gravity' or 'viscosity';
-      steps : ceil(t_end / dt) (None without t_end), an estimate: the run's dt follows the
-              flow's accelerations and speeds (the shipped 2D cases took 93-98% of it);
-      c0, h : the resolved sound speed [m/s] and smoothing length [m].
-    Raises ValueError (as `Scene.resolve`) for a scene that cannot run.
+    Returns a dict with: `particles`, `fluid`, `wall`, `body`, the particle counts (int) as
+    `build_particles` makes them (twinsph.geometry.count_particles); `dt`, the time step at
+    the start [s], min(CFL min(h / (c0 + u), sqrt(h / abs(g))), 0.125 h^2 / nu) (Monaghan &
+    Kos 1999; Morris et al. 1997), with u the flow's speed scale max(u_ref,
+    sqrt(2 abs(g) H), the largest initial speed); `dt_limit`, which term sets dt ('sound
+    speed', 'gravity' or 'viscosity'); `steps`, ceil(t_end / dt) (None without t_end), an
+    estimate, as the run's dt follows the flow's accelerations and speeds (the shipped 2D
+    cases took 93-98% of it); `c0` and `h`, the resolved sound speed [m/s] and smoothing
+    length [m]. Raises ValueError (as `Scene.resolve`) for a scene that cannot run.
     """
     from .geometry import count_particles
 

@@ -8,6 +8,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from figure_common import finish
 
+from twinsph.reference.arrays import SurfaceFrames
 from twinsph.reference.boundary import boundary_strength
 
 DX, H = 1.0, 1.5  # wall spacing and smoothing length, in units of dx
@@ -20,13 +21,13 @@ tangent1 = np.tile([1.0, 0.0], (K, 1))
 tangent2 = np.zeros((K, 2))
 spacing = np.full((K, 2), DX)
 curved = np.zeros(K, np.int8)
+frames = SurfaceFrames(normal, tangent1, tangent2, spacing, curved)
 
 
 def total_push(x, y):
     """sum_k Gamma(y) chi(x - x_k) over the wall particles (equal masses: factor 1/2 left out)."""
     return sum(
-        boundary_strength(np.array([x - wall_x[k], y]), k, normal, tangent1, tangent2, spacing,
-                          curved, H, BETA)
+        boundary_strength(np.array([x - wall_x[k], y]), k, frames, H, BETA)
         for k in range(K)
     )
 
@@ -45,8 +46,8 @@ x = np.linspace(-2.0, 2.0, 401) * DX
 for yi in (0.5 * H, 1.0 * H, 1.5 * H):
     ax_x.plot(x / DX, [total_push(xi, yi) * H / BETA for xi in x], label=f"y = {yi / H:.1f} h")
 for k in range(K):  # each wall particle's share at y = h: the hat chi of its spacing
-    share = [boundary_strength(np.array([xi - wall_x[k], H]), k, normal, tangent1, tangent2,
-                               spacing, curved, H, BETA) * H / BETA for xi in x]
+    share = [boundary_strength(np.array([xi - wall_x[k], H]), k, frames, H, BETA) * H / BETA
+             for xi in x]
     ax_x.plot(x / DX, share, ":", color="C1", lw=0.8)
 ax_x.plot(wall_x / DX, np.zeros(K), "k^", ms=6, label="wall particles")
 ax_x.set(xlabel="position along the wall x / dx", ylabel="Σ_k Γ χ · h / β",
