@@ -331,27 +331,30 @@ extern "C" __global__ void compute_force(
     const Grid G = *grid;
     const int cell_a = cell_of(x, kind, a, G);
     const SurfaceFrames F = {normal, tangent1, tangent2, spacing, curved};
+    // one copy of the constants for the whole walk: read through the pointer inside the
+    // pair loop, they were loaded again for every pair (11% slower in 3D)
+    const Physics P = *phys;
     if (cell_a >= 0 && kind_a == FLUID) {
         fluid_force_sums(a, cell_a, x, v, rho, p, m, kind, rho_previous, frame_id, original_id,
-                         first_boundary, F, cell_start, cell_end, *phys, G, acc_a, visc_a,
+                         first_boundary, F, cell_start, cell_end, P, G, acc_a, visc_a,
                          rate, count);
     }
 #if PRESSURE_BODIES
     else if (cell_a >= 0 && kind_a == BODY) {
         body_pressure_sums(a, cell_a, x, v, rho, p, m, kind, body_id, cell_start, cell_end,
-                           *phys, G, acc_a, contact_a);
+                           P, G, acc_a, contact_a);
     }
 #elif USE_BODIES
     else if (cell_a >= 0 && kind_a == BODY) {
         body_force_sums(a, cell_a, x, m, kind, body_id, frame_id, original_id, first_boundary,
-                        F, cell_start, cell_end, *phys, G, acc_a, contact_a);
+                        F, cell_start, cell_end, P, G, acc_a, contact_a);
     }
 #endif
 #if ONE_PASS && USE_DBC
     else if (cell_a >= 0 && kind_a == WALL) {
         // a dynamic boundary particle's continuity rate, which compute_density_rate sums
         // otherwise (its own walk: a wall has no force)
-        rate = wall_density_rate(x, v, m, kind, cell_a, cell_start, cell_end, *phys, G, a);
+        rate = wall_density_rate(x, v, m, kind, cell_a, cell_start, cell_end, P, G, a);
     }
 #endif
 #pragma unroll
