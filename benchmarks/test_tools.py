@@ -274,3 +274,27 @@ def test_floating_box_records_the_height_against_archimedes(tmp_path):
     assert row["target"] == archimedes_height(2) == 0.4 + 0.2 * 0.05 - 0.05 + 0.05
     assert len(row["heights"]) == 2 and row["largest_roll_deg"] < 1.0
     assert abs(row["error_dx"]) < 3.0
+
+
+def test_fault_matrix_runs_its_rows_cheapest_first_and_keeps_each_outcome(tmp_path):
+    """benchmarks.fault_matrix on the reference, two 2D cases for a few milliseconds: a row
+    each, cheapest first, run to the end; a row past its allowance is 'unfinished'; the
+    GPU's matrix has every case at three spacings in two precisions in 2D."""
+    import json
+
+    from .fault_matrix import main, matrix
+
+    out = tmp_path / "faults.json"
+    assert main(["--backend", "reference", "--dims", "2", "--only", "hydrostatic",
+                 "taylor-green", "--t-end", "0.002", "--out", str(out)]) == 0
+    record = json.loads(out.read_text())
+    rows = record["rows"]
+    assert [r["outcome"] for r in rows] == ["ran", "ran"]
+    assert rows[0]["particle_steps"] <= rows[1]["particle_steps"]
+    assert all(r["t_reached"] >= 0.002 and r["steps"] > 0 for r in rows)
+    assert record["outcomes"] == {"ran": 2} and record["boundary"] == "adami"
+    assert main(["--backend", "reference", "--dims", "2", "--only", "hydrostatic",
+                 "--t-end", "5", "--row-s", "0", "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["rows"][0]["outcome"] == "unfinished"
+    gpu_2d = [r for r in matrix("gpu", (2,))]
+    assert len(gpu_2d) == 6 * 3 * 2 and {r.refine for r in gpu_2d} == {1.0, 2.0, 4.0}

@@ -8,7 +8,8 @@ downstream of the column, its centre at x = body_position_x. The default box, a/
 tumbled against the floor and crushed a fluid particle out of the density band at 0.28 s.
 
 With boundary='adami' the box is made of particles that carry the fluid's pressure
-(docs/theory.md) and stands on the floor's face, held there by the contact springs. With
+(docs/theory.md) and stands where the contact springs hold it, one spacing above the floor's
+face (twinsph.parameters.contact_resting_gap), so the wave runs under it as well. With
 the repulsive walls it does not touch the floor: the repulsive boundary law holds it off
 (Monaghan 2005, docs/theory.md section 6.2). It starts at the gap above the floor's
 particle row where that law carries its weight, so it rests there instead of being thrown
@@ -25,6 +26,7 @@ import math
 import numpy as np
 
 from ..geometry import body_surface, build_particles
+from ..parameters import contact_resting_gap
 from ..particles import WALL
 from ..scene import Scene
 from . import dam_break
@@ -142,7 +144,7 @@ def build(p: dict, dim: int, dx: float, scheme_params: dict) -> Scene:
     w, h = p["body_size"]
     size = (w, h, p["body_depth_z"]) if dim == 3 else (w, h)
     if scene.resolve().boundary == "adami":
-        bottom = 0.0  # on the floor's face: the contact springs hold it there
+        bottom = contact_resting_gap(scene.resolve())  # where the contact springs hold it
     else:
         bottom = floor_height(scene) + resting_gap(scene, size, p["body_density"])
     centre = [p["body_position_x"], bottom + 0.5 * h]

@@ -22,8 +22,9 @@
 // fluid, with their own density and pressure, and USE_WALLS is off (no Monaghan force, no
 // frame table); with USE_DBC and ONE_PASS a wall particle's continuity rate is summed here
 // too. PRESSURE_BODIES (boundary 'adami' with bodies): body particles too, and a body
-// particle takes the fluid's pair terms with the roles swapped and contact_spring
-// (`body_pressure_sums`) instead of body_reaction and body_contact.
+// particle takes the fluid's pair terms with the roles swapped, the pressure term with wall
+// particles and other bodies' particles, and contact_spring (`body_pressure_sums`) instead of
+// body_reaction and body_contact.
 #include "sph.cuh"
 #if ONE_PASS
 #include "continuity.cuh"
@@ -239,8 +240,9 @@ __device__ __forceinline__ void body_force_sums(
 #if PRESSURE_BODIES
 // The sums over the neighbours of body particle a that carries pressure (in cell cell_a):
 // the fluid's pressure and viscous forces on it into acc_a, the fluid's pair terms with a
-// and b swapped, and the contact springs with walls and other bodies into contact_a
-// (reference/force.py body_pressure_sums).
+// and b swapped, the extrapolated pressure of wall particles and other bodies' particles
+// into acc_a, and the contact springs with them into contact_a (reference/force.py
+// body_pressure_sums).
 __device__ __forceinline__ void body_pressure_sums(
     int a, int cell_a, const REAL* __restrict__ x, const REAL* __restrict__ v,
     const REAL* __restrict__ rho, const REAL* __restrict__ p, const REAL* __restrict__ m,
@@ -277,6 +279,11 @@ __device__ __forceinline__ void body_pressure_sums(
             laminar_viscosity(acc_a, vab, m_b, rho_a, rho[b], f, r2, P);
 #endif
         } else if (kind_b == WALL || (kind_b == BODY && body_id[b] != body_a)) {
+            // the wall's (or other body's) particles stand in for the fluid beyond them:
+            // their extrapolated pressure on a (p_background where no fluid is near)
+            const REAL f = gradient_factor(sqrt(r2), P.inv_h, P.grad_norm);
+            momentum(acc_a, particle_mass(m, b, kind_b, P), pa_rho2, p[b] / (rho[b] * rho[b]),
+                     R(0.0), f, rab);
             contact_spring(contact_a, vab, r2, rab, P);
         }
     };

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import kernel_norm, kernel_w
-from ..parameters import CONTACT_DAMPING_RATIO
+from ..parameters import contact_law
 from ..scene import Parameters
 
 PHYSICS_SCALARS = (
@@ -63,9 +63,8 @@ def pack_physics(params: Parameters, box_length: np.ndarray, real,
         "density_band": params.density_band,
         "shift_coefficient": params.cfl * (u_ref / params.c0) * (2.0 * params.h) ** 2,
         "w_dx": kernel_w(params.kernel, params.dx / params.h, alpha_d),
-        "contact_distance": params.dx,
-        "contact_stiffness": (params.c0 / params.h) ** 2,
-        "contact_damping": 2.0 * CONTACT_DAMPING_RATIO * params.c0 / params.h,
+        **dict(zip(("contact_distance", "contact_stiffness", "contact_damping"),
+                   contact_law(params), strict=True)),
     }
     masses = kind_masses if kind_masses is not None else (0.0, 0.0, 0.0)
     values.update(zip(("mass_fluid", "mass_wall", "mass_body"), masses, strict=True))

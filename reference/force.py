@@ -117,9 +117,10 @@ def body_contact(contact_acc, a, b, m, rab, rba, other_body, frames, phys):
 def contact_spring(contact_acc, a, b, v, r2, rab, phys):
     """contact_acc_a += [k (d - r) - c v_ab . e] e, e = r_ab / r, where r_ab < d: a linear
     spring-dashpot (Cundall & Strack 1979) between body particle a and a wall particle or
-    another body's particle b, per unit mass. d = dx, the lattice spacing, is the gap of a
-    body resting on the floor; k = (c0/h)^2, whose period the time step resolves at any CFL
-    number up to 1; c = 2 zeta sqrt(k) (twinsph/parameters.py CONTACT_DAMPING_RATIO)."""
+    another body's particle b, per unit mass. d = 2 dx: a body resting on the floor keeps a
+    layer of fluid under it (twinsph/parameters.py CONTACT_REST_SPACINGS); k = (c0/h)^2,
+    whose period the time step resolves at any CFL number up to 1; c = 2 zeta sqrt(k)
+    (CONTACT_DAMPING_RATIO)."""
     r = np.sqrt(r2)
     if r >= phys.contact_distance or r == 0.0:
         return
@@ -194,8 +195,9 @@ def body_pressure_sums(a, state, table, phys, rates, scratch):
     """The sums over the neighbours of body particle a that carries pressure (boundary
     'adami') into its rows of `rates`: the fluid's pressure and viscous forces on it into
     acc, the same pair terms as the fluid's walk with a and b swapped (so that m_a acc_a is
-    minus the force on the fluid, pair by pair), and the contact springs with wall
-    particles and other bodies' particles into contact_acc."""
+    minus the force on the fluid, pair by pair), the extrapolated pressure of wall particles
+    and other bodies' particles into acc (the pressure term alone), and the contact springs
+    with them into contact_acc."""
     x, v, rho, p, m, kind, body_id = (state.x, state.v, state.rho, state.p, state.m,
                                       state.kind, state.body_id)
     grid = table.grid
@@ -225,6 +227,13 @@ def body_pressure_sums(a, state, table, phys, rates, scratch):
                     if phys.use_laminar_viscosity:
                         laminar_viscosity(acc, v, a, b, m[b], rho[a], rho[b], f, r2, phys)
                 elif kb == WALL or (kb == BODY and body_id[b] != body_id[a]):
+                    # the wall's (or other body's) particles stand in for the fluid beyond
+                    # them, as they do for the fluid: their extrapolated pressure on a, so
+                    # that a thin layer of fluid between the two surfaces carries its whole
+                    # pressure; p_background where no fluid is near
+                    f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
+                                        phys.grad_norm)
+                    momentum(acc, a, m[b], pa_rho2, p[b] / (rho[b] * rho[b]), 0.0, f, rab)
                     contact_spring(rates.contact_acc, a, b, v, r2, rab, phys)
             b = next_in_cell[b]
 

@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..parameters import CONTACT_DAMPING_RATIO
+from ..parameters import contact_law
 from ..scene import Parameters
 from .kernels import KERNEL_IDS, kernel_norm, kernel_w
 
@@ -52,7 +52,7 @@ class Physics(NamedTuple):
     pressure_walls: bool  # dbc or adami: walls are pressure neighbours of the fluid
     pressure_bodies: bool  # adami: body particles too, their pressure extrapolated as a
     # wall's, with the body's acceleration; body-wall and body-body contact by a spring
-    contact_distance: float  # the spring's rest length: dx, the lattice spacing [m]
+    contact_distance: float  # the springs' rest length: 2 dx (CONTACT_REST_SPACINGS) [m]
     contact_stiffness: float  # omega^2 = (c0/h)^2 [1/s^2]
     contact_damping: float  # 2 zeta omega, zeta = CONTACT_DAMPING_RATIO [1/s]
 
@@ -61,6 +61,7 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
     kernel_id = KERNEL_IDS[params.kernel]
     gravity = np.asarray(params.gravity, dtype=np.float64)
     alpha_d = kernel_norm(kernel_id, params.dim, params.h)
+    contact = contact_law(params)
     return Physics(
         dim=params.dim,
         kernel_id=kernel_id,
@@ -99,7 +100,7 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         adami=params.boundary == "adami" and has_walls,
         pressure_walls=params.boundary in ("dbc", "adami") and has_walls,
         pressure_bodies=params.boundary == "adami" and has_bodies,
-        contact_distance=params.dx,
-        contact_stiffness=(params.c0 / params.h) ** 2,
-        contact_damping=2.0 * CONTACT_DAMPING_RATIO * params.c0 / params.h,
+        contact_distance=contact[0],
+        contact_stiffness=contact[1],
+        contact_damping=contact[2],
     )

@@ -11,6 +11,7 @@ import pytest
 
 import twinsph
 from twinsph.geometry import body_gap, body_layers, build_particles, count_particles
+from twinsph.parameters import contact_resting_gap
 from twinsph.particles import BODY, FLUID, WALL
 from twinsph.scene import Scene
 
@@ -66,7 +67,12 @@ def test_the_fluid_starts_half_a_spacing_off_the_body_and_the_counts_are_exact(s
     else:
         off = np.max(np.abs(fluid) - 0.5 * np.asarray(size), axis=1)
     assert off.min() >= 0.5 * DX - 1e-12
-    assert off.min() < DX  # and no wider a void
+    assert off.min() < DX  # and no wider a void ...
+    if shape == "rectangle":  # ... on any face: a full row half a spacing off each face
+        for axis, half in ((0, 0.1), (1, 0.05)):
+            row = np.abs(np.abs(fluid[:, axis]) - (half + 0.5 * DX)) < 1e-9
+            across = np.abs(fluid[row, 1 - axis]) < (0.05, 0.1)[axis]
+            assert across.sum() == 2 * round((0.1, 0.2)[axis] / DX), axis
     body = particles.kind == BODY
     assert np.all(particles.m[body] > 0.0)
     counts = count_particles(scene, params)
@@ -128,18 +134,67 @@ def test_the_parallel_backend_equals_the_reference_with_bodies_that_carry_pressu
         assert np.array_equal(getattr(runs[0][1], field), getattr(runs[1][1], field)), field
 
 
+def test_a_body_placed_at_the_resting_gap_has_one_layer_of_fluid_under_it():
+    scene = _tank(size=(0.2, 0.1), centre=(0.5, 0.05 + DX), density=800.0)
+    params = scene.resolve()
+    assert contact_resting_gap(params) == pytest.approx(DX)
+    particles, _ = build_particles(scene, params)
+    fluid = particles.x[particles.kind == FLUID]
+    under = fluid[(np.abs(fluid[:, 0] - 0.5) < 0.1) & (fluid[:, 1] < DX)]
+    assert len(under) == round(0.2 / DX)  # the whole bottom
+    assert under[:, 1] == pytest.approx(np.full(len(under), 0.5 * DX))
+
+
+def test_a_wall_s_particles_press_on_a_body_with_the_pressure_they_carry():
+    """A fixed block on one layer of still water (hydrostatic start): the floor's particles
+    under it carry the layer's pressure, and the body's loads count it, so the water's force
+    on the block is its buoyancy to 5%. The fluid's pairs alone give 38% of it (the body's
+    support under its bottom is mostly floor), less than the weight of a block of density
+    800, which then stayed on the floor."""
+    scene = Scene(2, DX, boundary="adami", delta_method="fourtakas")
+    scene.add_tank((0.0, 0.0), (1.0, 1.0))
+    scene.add_fluid_box((0.0, 0.0), (1.0, 0.4), hydrostatic=True)
+    scene.add_body("rectangle", (0.5, 0.05 + DX), (0.2, 0.1), density=800.0, fixed=True)
+    backend = twinsph.Simulation(scene, backend="reference").backend
+    backend.build_table()
+    backend.compute_density_pressure(0.0)
+    backend.compute_force()
+    pt = backend.particles
+    floor_under = (pt.kind == WALL) & (np.abs(pt.x[:, 0] - 0.5) < 0.1) & (pt.x[:, 1] < 0.0) \
+        & (pt.x[:, 1] > -DX)
+    assert pt.p[floor_under] == pytest.approx(np.full(floor_under.sum(), 1000.0 * G * 0.41),
+                                              rel=0.02)
+    force = backend.bodies_state().force[0]
+    assert force[1] == pytest.approx(1000.0 * G * 0.2 * 0.1, rel=0.05)
+    assert abs(force[0]) < 1e-9 * force[1]
+
+
+@pytest.mark.slow
+def test_a_block_lighter_than_water_placed_on_the_floor_rises_to_the_surface():
+    """Density 800, placed on the floor at the resting gap (one layer of water under it):
+    the water's pressure on its bottom lifts it (slowly at first: the water must flow in
+    under it as the gap opens), and at 2.5 s its centre is near the height at which it
+    floats (0.386 m), from 0.075 m."""
+    dx = 0.025
+    scene = _tank(size=(0.2, 0.1), centre=(0.5, 0.05 + dx), density=800.0, dx=dx)
+    sim = twinsph.Simulation(scene, backend="parallel")
+    sim.run(2.5, progress=False)
+    assert sim.backend.bodies_state().center[0, 1] > 0.35
+
+
 @pytest.mark.slow
 def test_a_dense_body_dropped_into_the_tank_comes_to_rest_on_the_floor():
-    """Density 2000, dropped from above the water: it sinks and rests on the floor's face,
-    no body particle below the face and the gap between the body's bottom and the face
-    within dx."""
-    scene = _tank(size=(0.1, 0.1), centre=(0.5, 0.3), density=2000.0, dx=0.025)
+    """Density 2000, dropped from above the water: it sinks and comes to rest on the floor,
+    no body particle below the floor's face and the gap between the body's bottom and the
+    face within dx of the contact springs' resting gap (dx)."""
+    dx = 0.025
+    scene = _tank(size=(0.1, 0.1), centre=(0.5, 0.3), density=2000.0, dx=dx)
     sim = twinsph.Simulation(scene, backend="parallel")
     sim.run(1.0, progress=False)
     pt, bodies = sim.backend.state()
     assert abs(bodies.velocity[0, 1]) < 0.02
     bottom = bodies.center[0, 1] - 0.05
-    assert abs(bottom) < 0.025
+    assert abs(bottom - contact_resting_gap(scene.resolve())) < dx
     assert pt.x[pt.kind == BODY, 1].min() > 0.0
 
 

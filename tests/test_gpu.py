@@ -244,12 +244,15 @@ def test_stages_match_reference_with_bodies_that_carry_pressure(dim):
     the floor, the box particles' extrapolated pressures (with its acceleration), the fluid's
     pairs with them, their reaction, the contact springs and the summed force and torque."""
     size = {} if dim == 2 else {"body_size": (0.1168, 0.1168)}  # 4 dx across in 3D
+    # twice water's density: the box presses on the contact springs as the wave pushes it
     scene = cases.get("dam-break-body", dim, dx=0.0146 if dim == 2 else 0.0292,
-                      boundary="adami", delta_method="fourtakas", **size)
+                      boundary="adami", delta_method="fourtakas", body_density=2000.0, **size)
     sim = Simulation(scene, backend="reference")
     weight = sim.backend.bodies.mass[0] * np.linalg.norm(sim.params.gravity)
+    # the wave's first push, while the box still rests on the springs (later the water
+    # runs under it and lifts it off)
     run_reference_until(sim, lambda s: np.linalg.norm(s.backend.bodies.force[0])
-                        > 0.05 * weight and s.t > 0.2)
+                        > 0.05 * weight)
     errors = compare_stages(sim)
     assert np.abs(sim.backend.contact_acc).max() > 0.0  # the box stands on the floor
     assert errors["force"] <= BODY_RTOL

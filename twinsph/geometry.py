@@ -244,9 +244,17 @@ def body_gap(params: Parameters) -> float:
     return 0.5 * params.dx if params.boundary == "adami" else params.dx
 
 
+#: Points this fraction of the gap nearer than `gap` still count as at the gap: a lattice
+#: point exactly dx/2 off a face that lies on the lattice's cell faces is computed a few
+#: ulps nearer or farther, and was kept or removed by round-off, face by face.
+GAP_ROUND_OFF = 1e-9
+
+
 def near_body(x: np.ndarray, spec, gap: float) -> np.ndarray:
-    """Points inside the body's solid shape or less than `gap` outside its surface."""
+    """Points inside the body's solid shape or less than `gap` outside its surface (points
+    at the gap to round-off are outside)."""
     offset = x - np.asarray(spec.center)
+    gap = gap * (1.0 - GAP_ROUND_OFF)
     if spec.shape in ("circle", "sphere"):
         return np.linalg.norm(offset, axis=1) < spec.size[0] + gap
     half = 0.5 * np.asarray(spec.size) + gap

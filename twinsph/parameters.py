@@ -69,6 +69,28 @@ DEFAULT_H_OVER_DX = {"wendland": 1.5, "cubic": 1.3}
 #: less, by the square root of the share of its particles' mass in contact.
 CONTACT_DAMPING_RATIO = 1.0
 
+#: The contact springs' rest length in lattice spacings. A body's outer particles and a
+#: wall's sit dx/2 inside their surfaces, so at two spacings the surfaces rest one spacing
+#: apart: one layer of fluid stays under a body on the floor and carries the pressure that
+#: lifts a light one (at one spacing the faces touch, the fluid is sealed out and a block
+#: lighter than water stays on the floor).
+CONTACT_REST_SPACINGS = 2.0
+
+
+def contact_law(params) -> tuple[float, float, float]:
+    """The contact springs' (rest length d [m], stiffness omega^2 [1/s^2], damping
+    2 zeta omega [1/s]) with omega = c0/h (docs/theory.md section 13.3), for every backend."""
+    omega = params.c0 / params.h
+    return (CONTACT_REST_SPACINGS * params.dx, omega**2,
+            2.0 * CONTACT_DAMPING_RATIO * omega)
+
+
+def contact_resting_gap(params) -> float:
+    """The gap [m] between the surfaces of a body resting on a wall (or on another body)
+    where bodies carry pressure: the springs' rest length less the two half spacings of the
+    outer particles' inset."""
+    return (CONTACT_REST_SPACINGS - 1.0) * params.dx
+
 @dataclass(frozen=True)
 class Fluid:
     """The fluid and its equation of state, p = B [(rho/rho0)^gamma - 1] + p_background with
