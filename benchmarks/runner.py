@@ -11,9 +11,12 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+
 import twinsph
 from benchmarks.cost import estimate_run
 from benchmarks.validation_cases import Series, ValidationCase
+from twinsph.particles import FLUID
 
 
 @dataclass
@@ -37,6 +40,7 @@ class RunRecord:
     series: dict = field(default_factory=dict)  # name -> Series
     metrics: dict = field(default_factory=dict)
     estimate_s: float = math.nan
+    largest_fluid_speed: float = math.nan  # [m/s] max |v| over the fluid where the run ended
 
     def to_json(self) -> dict:
         out = {k: v for k, v in self.__dict__.items() if k != "series"}
@@ -87,6 +91,10 @@ def run_validation(vcase: ValidationCase, resolution: int, backend: str = "refer
         record.fault = str(fault)
     record.wall_time = time.perf_counter() - wall_start
     record.steps, record.t = sim.steps, sim.t
+    particles, _ = sim.backend.state()
+    fluid = particles.kind == FLUID
+    if fluid.any():
+        record.largest_fluid_speed = float(np.linalg.norm(particles.v[fluid], axis=1).max())
     result = sim.result(recorder, record.wall_time, None)
     try:
         record.series = vcase.series(result, gauges)

@@ -1,7 +1,8 @@
 """The wall models side by side: each validation case's main error and run time at several
 resolutions, with the repulsive walls (the default), dynamic boundary particles
 (boundary='dbc', Crespo et al. 2007) and the generalised wall (boundary='adami', Adami et al.
-2012).
+2012), the last also with each of its slip conditions named (adami-wall-velocity,
+adami-no-slip: wall_slip, Adami et al. 2012 eqs. 22-23).
 
     python -m benchmarks.wall_models [--cases dam-break dam-break-square]
         [--resolutions 10 15 20] [--backend reference|parallel|gpu] [--out DIR_OR_FILE]
@@ -9,7 +10,8 @@ resolutions, with the repulsive walls (the default), dynamic boundary particles
 Each case runs to its sweep's end time (benchmarks/validation_cases.py `sweep_t_end`: the
 front data only for the dam breaks) or to `--t-end`, at the case's settings, once per wall
 model, and the JSON record (benchmarks/record.py) holds one row per run: case, resolution,
-wall model, error, wall time, particles, and the fault if it stopped.
+wall model, error, wall time, particles, the fault if it stopped, and the largest fluid speed
+where it ended.
 """
 
 from __future__ import annotations
@@ -21,7 +23,10 @@ from benchmarks import validation_cases
 from benchmarks.record import run_record, write_record
 from benchmarks.runner import run_validation
 
-WALL_MODELS = {"repulsive": {}, "dbc": {"boundary": "dbc"}, "adami": {"boundary": "adami"}}
+WALL_MODELS = {"repulsive": {}, "dbc": {"boundary": "dbc"}, "adami": {"boundary": "adami"},
+               # the generalised wall's two slip conditions, named whatever the default
+               "adami-wall-velocity": {"boundary": "adami", "wall_slip": "wall-velocity"},
+               "adami-no-slip": {"boundary": "adami", "wall_slip": "no-slip"}}
 
 
 def run(cases, resolutions, backend: str, models=tuple(WALL_MODELS),
@@ -39,10 +44,12 @@ def run(cases, resolutions, backend: str, models=tuple(WALL_MODELS),
                          else math.nan)
                 rows.append({"case": name, "resolution": resolution, "boundary": model,
                              "error": error, "wall_time": record.wall_time,
-                             "particles": record.particles, "fault": record.fault})
+                             "particles": record.particles, "fault": record.fault,
+                             "largest_fluid_speed": record.largest_fluid_speed})
                 print(f"{name:18s} {vcase.length_label}/dx={resolution:<4d} {model:9s} "
                       f"error {error:.4f}, wall {record.wall_time:.2f} s, "
-                      f"{record.particles} particles", flush=True)
+                      f"{record.particles} particles, largest fluid speed "
+                      f"{record.largest_fluid_speed:.4g} m/s", flush=True)
     return rows
 
 

@@ -105,6 +105,8 @@ class ParallelBackend(ReferenceBackend):
                    self.cell_of]
         if self.shift.shape[0] == self.particles.n:
             arrays.append(self.shift)
+        if self.v_visc.shape[0] == self.particles.n:
+            arrays.append(self.v_visc)
         if self.x_built is not None:
             arrays.append(self.x_built)
         return arrays
@@ -168,7 +170,7 @@ class ParallelBackend(ReferenceBackend):
                         scratch=True)
         self.run_blocks(loops.update_block, self.even_blocks, state, table, phys, density_step,
                         rates)
-        if phys.adami:
+        if phys.adami or phys.pressure_bodies:  # as the reference's stages
             self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys,
                             scratch=True)
 
@@ -178,7 +180,7 @@ class ParallelBackend(ReferenceBackend):
 
     def pressure_stage(self, state, table, phys) -> None:
         self.run_blocks(loops.pressure_block, self.even_blocks, state, table, phys)
-        if phys.adami:
+        if phys.adami or phys.pressure_bodies:  # as the reference's stages
             self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys,
                             scratch=True)
 

@@ -27,6 +27,9 @@ class PairState(NamedTuple):
     rho_previous: np.ndarray  # (N,) rho^{n-1}, which delta_lagged diffuses
     body_acc: np.ndarray  # (nb, d) each body's acceleration [m/s^2], 0 while fixed: the
     # extrapolated pressure of its particles reads it (boundary 'adami')
+    v_visc: np.ndarray  # (N, d) the velocity the viscous terms see of each wall and body
+    # particle, 2 v_w - v~_w [m/s] (wall_slip 'no-slip', written by the wall-pressure stage;
+    # else (1, d), unread)
 
 
 class SurfaceFrames(NamedTuple):
@@ -74,3 +77,4 @@ class Scratch(NamedTuple):
     rab: np.ndarray  # (d,) r_a - r_b
     rba: np.ndarray  # (d,) r_b - r_a
     gradient: np.ndarray  # (d,) a vector sum over the neighbours (shifting)
+    velocity_sum: np.ndarray  # (d,) sum_f v_f W_wf (wall_slip 'no-slip')

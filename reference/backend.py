@@ -73,6 +73,9 @@ class ReferenceBackend:
         self.visc_max = np.zeros(n)
         self.n_fluid_neighbours = np.zeros(n, np.int64)
         self.shift = np.zeros((n, dim) if self.phys.use_shifting else (1, dim))
+        # wall_slip 'no-slip': the velocity the viscous terms see of each wall and body
+        # particle, rewritten by every evaluation's wall-pressure stage before the force
+        self.v_visc = np.zeros((n, dim) if self.phys.no_slip else (1, dim))
         # the step's start (predictor-corrector) or the previous step (verlet-dualsphysics):
         # the initial state until a step writes them (delta_lagged reads rho_start at once)
         self.x_start = self.particles.x.copy()
@@ -132,7 +135,7 @@ class ReferenceBackend:
     def pair_state(self) -> PairState:
         pt = self.particles
         return PairState(pt.x, pt.v, pt.rho, pt.p, pt.m, pt.kind, pt.body_id, self.rho_start,
-                         self.body_accelerations())
+                         self.body_accelerations(), self.v_visc)
 
     def body_accelerations(self) -> np.ndarray:
         """(nb, d) each body's acceleration (F + F_contact)/M + g from its last summed loads

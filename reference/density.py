@@ -13,7 +13,8 @@ pressure, which are continuity neighbours of the fluid at rest: dynamic boundary
 (boundary 'dbc', Crespo et al. 2007), whose own density follows the continuity equation of
 the fluid around them (`wall_density_rate`), or the generalised wall of Adami, Hu & Adams
 (2012) (boundary 'adami'), whose pressure is extrapolated from the fluid around them each
-time the fluid's is computed (`wall_pressure`).
+time the fluid's is computed (`wall_pressure`); with wall_slip 'no-slip', the same walk
+also gives them the velocity the fluid's viscous terms see (`no_slip_velocity`).
 """
 
 import numpy as np
@@ -166,6 +167,18 @@ def wall_density_rate(a, state, table, phys, scratch):
     return rate
 
 
+@njit(cache=True, inline="always")
+def no_slip_velocity(v_visc, v, a, velocity_sum, weights):
+    """v_visc_a = 2 v_a - v~_a, v~_a = sum_f v_f W_af / sum_f W_af (0 where no fluid is
+    near): the velocity wall or body particle a shows the fluid's viscous terms, the fluid's
+    Shepard-smoothed velocity around it mirrored about its own (Adami, Hu & Adams 2012,
+    eqs. 22-23; PySPH's SetWallVelocity), so that the viscous stress sees a velocity that
+    reaches v_a at the wall's face (no-slip). v_a: 0 for a wall, a body's rigid velocity."""
+    for k in range(v.shape[1]):
+        smoothed = velocity_sum[k] / weights if weights > 0.0 else 0.0
+        v_visc[a, k] = 2.0 * v[a, k] - smoothed
+
+
 @njit(cache=True)
 def wall_pressure(a, state, table, phys, scratch):
     """Wall or body particle a's pressure and density from the fluid around it (Adami, Hu &
@@ -175,8 +188,10 @@ def wall_pressure(a, state, table, phys, scratch):
     and alpha r, is left out); no lower than p_background (a wall that pulled on the fluid
     would suck it in, as DualSPHysics bounds its boundary densities at rho0), and
     p_background where no fluid is near. The density is the Tait equation's inverse,
-    rho_w = rho0 [(p_w - p_background)/B + 1]^(1/gamma)."""
+    rho_w = rho0 [(p_w - p_background)/B + 1]^(1/gamma). With phys.no_slip, also its
+    `no_slip_velocity` from the same weights."""
     x, rho, p, kind = state.x, state.rho, state.p, state.kind
+    v, velocity_sum = state.v, scratch.velocity_sum
     moving = kind[a] == BODY
     body = state.body_id[a]
     grid = table.grid
@@ -186,6 +201,8 @@ def wall_pressure(a, state, table, phys, scratch):
     weights = 0.0
     pressure_sum = 0.0
     head_sum = 0.0  # g . sum_f rho_f r_wf W_wf
+    for k in range(x.shape[1]):
+        velocity_sum[k] = 0.0  # sum_f v_f W_wf (no_slip)
     n_near = neighbour_cells(table.cell_of[a], grid, cells)
     for c in range(n_near):
         b = head[cells[c]]
@@ -203,12 +220,17 @@ def wall_pressure(a, state, table, phys, scratch):
                             g_k -= state.body_acc[body, k]
                         g_dot_r += g_k * rab[k]
                     head_sum += rho[b] * g_dot_r * w
+                    if phys.no_slip:
+                        for k in range(x.shape[1]):
+                            velocity_sum[k] += v[b, k] * w
             b = next_in_cell[b]
     p_w = phys.p_background
     if weights > 0.0:
         p_w = max((pressure_sum + head_sum) / weights, phys.p_background)
     p[a] = p_w
     rho[a] = phys.rho0 * ((p_w - phys.p_background) / phys.B + 1.0) ** (1.0 / phys.gamma)
+    if phys.no_slip:
+        no_slip_velocity(state.v_visc, v, a, velocity_sum, weights)
 
 
 @njit(cache=True)

@@ -14,7 +14,11 @@ function, in this order (docs/theory.md sections 4, 6 and 11):
                            k (Monaghan 2005, reference/boundary.py)
 and gravity. b runs over the fluid neighbours and, with walls that carry pressure (boundary
 'dbc', Crespo et al. 2007; 'adami', Adami et al. 2012), the wall particles, pressure
-neighbours at rest with their own density and pressure. With
+neighbours at rest with their own density and pressure. With wall_slip 'no-slip' (boundary
+'adami'), the viscous terms of a pair with a wall or body particle b (artificial_viscosity,
+laminar_viscosity) take v_ab = v_a - v_visc_b, its no-slip velocity (Adami et al. 2012,
+eqs. 22-23; reference/density.py `no_slip_velocity`); continuity, the pressure term and
+the time step's viscous_speed keep its own velocity (`viscous_velocities`). With
 the one-pass integrator ('verlet-dualsphysics') the same walk also sums the density rate's
 terms (reference/density.py `continuity` and `density_diffusion`).
 
@@ -39,7 +43,7 @@ from .density import continuity, density_diffusion, wall_density_rate
 from .kernels import gradient_factor
 from .periodic import pair_vector
 from .table import neighbour_cells, new_scratch
-from .vectors import add_scaled, difference_dot
+from .vectors import add_scaled, difference_dot, difference_dot_of
 
 # ------------------------------------------------------------------ the pair terms
 
@@ -67,12 +71,30 @@ def momentum(acc, a, m_b, pa_rho2, pb_rho2, pi_ab, f, rab):
 
 
 @njit(cache=True, inline="always")
-def laminar_viscosity(acc, v, a, b, m_b, rho_a, rho_b, f, r2, phys):
+def laminar_viscosity(acc, v_a, a, v_b, b, m_b, rho_a, rho_b, f, r2, phys):
     """acc_a += m_b 4 nu (r_ab . grad_a W_ab) / ((rho_a + rho_b)(r_ab^2 + eta^2)) v_ab
-    (Morris et al. 1997, Lo & Shao 2002), with r_ab . grad_a W_ab = f r_ab^2."""
+    (Morris et al. 1997, Lo & Shao 2002), with r_ab . grad_a W_ab = f r_ab^2 and
+    v_ab = v_a[a] - v_b[b] (the state's velocities, or a wall's no-slip one in v_b)."""
     lam = m_b * 4.0 * phys.nu * f * r2 / ((rho_a + rho_b) * (r2 + phys.eta2))
-    for k in range(v.shape[1]):
-        acc[a, k] += lam * (v[a, k] - v[b, k])
+    for k in range(acc.shape[1]):
+        acc[a, k] += lam * (v_a[a, k] - v_b[b, k])
+
+
+@njit(cache=True, inline="always")
+def viscous_velocities(state, kind_a, kind_b, phys):
+    """The arrays the viscous terms read the velocities of a and b from: the state's
+    velocities, but with phys.no_slip the no-slip velocity v_visc of a wall or body particle
+    paired with a fluid one (Adami, Hu & Adams 2012, eq. 23, in the viscous terms only;
+    PySPH's SolidWallNoSlipBC). The artificial viscosity takes it too, as the viscosity a
+    scene without nu has (Adami et al. use only a physical one; PySPH's schemes pass the
+    wall's own velocity to their artificial viscosity, DualSPHysics's mDBC no-slip the
+    extrapolated one to both). The time step's viscous speed keeps the pair's own
+    velocities: it bounds how fast the particles themselves close (Monaghan & Kos 1999)."""
+    if phys.no_slip and kind_a != FLUID:
+        return state.v_visc, state.v
+    if phys.no_slip and kind_b != FLUID:
+        return state.v, state.v_visc
+    return state.v, state.v
 
 
 @njit(cache=True, inline="always")
@@ -172,12 +194,17 @@ def fluid_force_sums(a, state, frames, table, phys, rates, scratch):
                     mu = viscous_speed(vdotr, r2, phys)
                     if abs(mu) > visc_max[a]:
                         visc_max[a] = abs(mu)
+                    v_a, v_b = viscous_velocities(state, FLUID, kb, phys)
                     pi_ab = 0.0
                     if phys.use_artificial_viscosity:
+                        if phys.no_slip and kb != FLUID:  # v_ab with b's no-slip velocity
+                            vdotr = difference_dot_of(v_a, a, v_b, b, rab)
+                            mu = viscous_speed(vdotr, r2, phys)
                         pi_ab = artificial_viscosity(vdotr, mu, rho[a], rho[b], phys)
                     momentum(acc, a, m[b], pa_rho2, p[b] / (rho[b] * rho[b]), pi_ab, f, rab)
                     if phys.use_laminar_viscosity:
-                        laminar_viscosity(acc, v, a, b, m[b], rho[a], rho[b], f, r2, phys)
+                        laminar_viscosity(acc, v_a, a, v_b, b, m[b], rho[a], rho[b], f, r2,
+                                          phys)
                 elif (kb == WALL and phys.use_walls) or (kb == BODY and phys.use_bodies):
                     boundary_repulsion(acc, a, b, m, rab, frames, phys)
             b = next_in_cell[b]
@@ -194,8 +221,8 @@ def body_pressure_sums(a, state, table, phys, rates, scratch):
     """The sums over the neighbours of body particle a that carries pressure (boundary
     'adami') into its rows of `rates`: the fluid's pressure and viscous forces on it into
     acc, the same pair terms as the fluid's walk with a and b swapped (so that m_a acc_a is
-    minus the force on the fluid, pair by pair), and the contact springs with wall
-    particles and other bodies' particles into contact_acc."""
+    minus the force on the fluid, pair by pair, with phys.no_slip too), and the contact
+    springs with wall particles and other bodies' particles into contact_acc."""
     x, v, rho, p, m, kind, body_id = (state.x, state.v, state.rho, state.p, state.m,
                                       state.kind, state.body_id)
     grid = table.grid
@@ -216,14 +243,18 @@ def body_pressure_sums(a, state, table, phys, rates, scratch):
                 elif kb == FLUID:
                     f = gradient_factor(phys.kernel_id, np.sqrt(r2), phys.inv_h,
                                         phys.grad_norm)
-                    vdotr = difference_dot(v, a, b, rab)
+                    # the fluid's viscous terms with a's no-slip velocity (no_slip), so
+                    # that each pair's force is minus the fluid's
+                    v_a, v_b = viscous_velocities(state, BODY, FLUID, phys)
                     pi_ab = 0.0
                     if phys.use_artificial_viscosity:
+                        vdotr = difference_dot_of(v_a, a, v_b, b, rab)
                         pi_ab = artificial_viscosity(vdotr, viscous_speed(vdotr, r2, phys),
                                                      rho[a], rho[b], phys)
                     momentum(acc, a, m[b], pa_rho2, p[b] / (rho[b] * rho[b]), pi_ab, f, rab)
                     if phys.use_laminar_viscosity:
-                        laminar_viscosity(acc, v, a, b, m[b], rho[a], rho[b], f, r2, phys)
+                        laminar_viscosity(acc, v_a, a, v_b, b, m[b], rho[a], rho[b], f, r2,
+                                          phys)
                 elif kb == WALL or (kb == BODY and body_id[b] != body_id[a]):
                     contact_spring(rates.contact_acc, a, b, v, r2, rab, phys)
             b = next_in_cell[b]

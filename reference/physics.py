@@ -52,6 +52,9 @@ class Physics(NamedTuple):
     pressure_walls: bool  # dbc or adami: walls are pressure neighbours of the fluid
     pressure_bodies: bool  # adami: body particles too, their pressure extrapolated as a
     # wall's, with the body's acceleration; body-wall and body-body contact by a spring
+    no_slip: bool  # adami, wall_slip 'no-slip': the viscous terms of the fluid's pairs with
+    # wall and body particles see their no-slip velocity 2 v_w - v~_w (Adami et al. 2012,
+    # eqs. 22-23), which the wall-pressure stage stores in v_visc
     contact_distance: float  # the spring's rest length: dx, the lattice spacing [m]
     contact_stiffness: float  # omega^2 = (c0/h)^2 [1/s^2]
     contact_damping: float  # 2 zeta omega, zeta = CONTACT_DAMPING_RATIO [1/s]
@@ -99,6 +102,8 @@ def make_physics(params: Parameters, has_walls: bool, has_bodies: bool) -> Physi
         adami=params.boundary == "adami" and has_walls,
         pressure_walls=params.boundary in ("dbc", "adami") and has_walls,
         pressure_bodies=params.boundary == "adami" and has_bodies,
+        no_slip=(params.boundary == "adami" and (has_walls or has_bodies)
+                 and params.wall_slip == "no-slip"),
         contact_distance=params.dx,
         contact_stiffness=(params.c0 / params.h) ** 2,
         contact_damping=2.0 * CONTACT_DAMPING_RATIO * params.c0 / params.h,

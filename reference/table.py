@@ -128,7 +128,7 @@ def neighbour_cells(hash_, grid, out):
 def new_scratch(dim):
     """A walk's working arrays (reference/arrays.py Scratch) for dimension `dim`."""
     return Scratch(np.empty(MAX_NEIGHBOUR_CELLS, np.int64), np.empty(dim), np.empty(dim),
-                   np.empty(dim))
+                   np.empty(dim), np.empty(dim))
 
 
 @njit(cache=True)

@@ -19,6 +19,16 @@ def difference_dot(u, a, b, r):
 
 
 @njit(cache=True, inline="always")
+def difference_dot_of(u_a, a, u_b, b, r):
+    """(u_a[a] - u_b[b]) . r, e.g. v_ab . r_ab with b's velocity from another array (the
+    no-slip velocity of a wall particle, reference/density.py `wall_pressure`)."""
+    total = (u_a[a, 0] - u_b[b, 0]) * r[0] + (u_a[a, 1] - u_b[b, 1]) * r[1]
+    if r.shape[0] == 3:
+        total += (u_a[a, 2] - u_b[b, 2]) * r[2]
+    return total
+
+
+@njit(cache=True, inline="always")
 def add_scaled(out, a, scale, r):
     """out[a] += scale * r."""
     out[a, 0] += scale * r[0]

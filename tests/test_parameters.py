@@ -32,7 +32,7 @@ BAD = {
     "shifting": 1, "density_band": 1.0,
     "integrator": "euler", "cfl": 1.5, "damping_time": -1.0,
     "periodic": (2,), "domain": 5, "on_leave": "keep",
-    "boundary": "ghost",
+    "boundary": "ghost", "wall_slip": "partial-slip",
     "cells_per_support": 4, "table_skin": 0.5,
 }
 
@@ -117,9 +117,10 @@ def test_parameters_round_trip_through_the_checkpoint_loader(checkpoint):
 def test_a_checkpoint_without_the_later_parameters_loads_with_their_defaults(checkpoint,
                                                                              tmp_path):
     path, sim = checkpoint
-    later = ["delta_method", "delta_lagged", "boundary", "cells_per_support", "table_skin"]
+    later = ["delta_method", "delta_lagged", "boundary", "cells_per_support", "table_skin",
+             "wall_slip"]
     loaded = read_checkpoint(_without(path, tmp_path / "old.npz", later))["params"]
-    assert [getattr(loaded, n) for n in later] == ["molteni", False, "repulsive", 1, 0.0]
+    assert [getattr(loaded, n) for n in later] == ["molteni", False, "repulsive", 1, 0.0, None]
     assert loaded == sim.params  # the dam break runs at those defaults
     with pytest.raises(ValueError, match="its parameters are incomplete .*'cfl'"):
         read_checkpoint(_without(path, tmp_path / "no_cfl.npz", ["cfl"]))

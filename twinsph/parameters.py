@@ -13,7 +13,8 @@ name belongs to one group, a class that holds everything about its concern in on
                     how the density evolves, what keeps it smooth and how far it may stray
 `Integration`       integrator, cfl, damping_time: the time step
 `Space`             periodic, domain, on_leave: the domain the particles live in
-`Walls`             boundary: the tank walls' model
+`Walls`             boundary, wall_slip: the tank walls' model and what their viscous
+                    terms see
 `NeighbourTable`    cells_per_support, table_skin: how neighbours are found (speed only)
 ==================  ==========================================================================
 
@@ -58,6 +59,14 @@ ON_LEAVE = ("stop", "drop")
 #: Wall models: Monaghan (2005) repulsive particles, dynamic boundary particles (DBC), or
 #: the same layers with an extrapolated pressure (Adami, Hu & Adams 2012).
 BOUNDARIES = ("repulsive", "dbc", "adami")
+#: What the viscous terms of the fluid's pairs with wall and body particles see: each
+#: particle's own velocity ('wall-velocity': 0 for a wall, a body's rigid velocity; what
+#: DualSPHysics's mDBC calls SlipMode 'DBC vel=0'), or the no-slip velocity 2 v_w - v~_w
+#: of Adami, Hu & Adams (2012), eqs. 22-23 ('no-slip', boundary 'adami' only).
+WALL_SLIPS = ("wall-velocity", "no-slip")
+#: wall_slip's default for each boundary model that has one: 'repulsive' walls take no
+#: part in the viscous terms (only the Monaghan 2005 normal force), so they have none.
+DEFAULT_WALL_SLIP = {"dbc": "wall-velocity", "adami": "wall-velocity"}
 
 #: Default h/dx per kernel: Wendland C2 1.5, cubic spline 1.3.
 DEFAULT_H_OVER_DX = {"wendland": 1.5, "cubic": 1.3}
@@ -371,6 +380,9 @@ class Walls:
     carry a pressure."""
 
     boundary: str = "repulsive"  # defaulted: checkpoints written without it still load
+    # the same; None for 'repulsive' walls (they have no slip condition to set), and for the
+    # layered walls of a checkpoint without it, what they ran with, 'wall-velocity'
+    wall_slip: str | None = None
 
     DOCS: ClassVar[dict[str, str]] = {
         "boundary": "the tank walls: 'repulsive' (one layer of Monaghan 2005 repulsive "
@@ -382,22 +394,53 @@ class Walls:
         "them, Adami, Hu & Adams 2012, as in PySPH; bodies made the same way, a support "
         "deep, moved by the fluid's pressure and viscous forces on them, touching walls and "
         "each other through contact springs; continuity density)",
+        "wall_slip": "what the viscous terms (artificial and laminar) of the fluid's pairs with "
+        "wall and body particles see: 'wall-velocity' (each particle's own velocity, 0 for a "
+        "wall, the rigid velocity for a body's; DualSPHysics's SlipMode 'DBC vel=0') or "
+        "'no-slip' (the fluid's velocity around each, Shepard-smoothed, mirrored about its "
+        "own: 2 v_w - v~_w, Adami, Hu & Adams 2012 eqs. 22-23, as PySPH's SolidWallNoSlipBC; "
+        "boundary='adami' only). Default with 'adami' and 'dbc': 'wall-velocity'; not set "
+        "with 'repulsive' (no viscous terms with those walls)",
     }
     ADVANCED: ClassVar[frozenset[str]] = frozenset()
 
     @staticmethod
     def check(name: str, value: Any, dim: int) -> Any:
+        if name == "wall_slip":
+            if value is None:
+                return None  # None means: the boundary model's default
+            return choice(name, value, WALL_SLIPS)
         return choice(name, value, BOUNDARIES)
+
+    def __post_init__(self) -> None:
+        if self.wall_slip is None and self.boundary in DEFAULT_WALL_SLIP:
+            # a record without it (an earlier version's checkpoint) ran 'wall-velocity'
+            object.__setattr__(self, "wall_slip", "wall-velocity")
 
     @classmethod
     def resolve(cls, given: dict[str, Any]) -> Walls:
-        return cls(boundary=given.get("boundary", "repulsive"))
+        boundary = given.get("boundary", "repulsive")
+        wall_slip = given.get("wall_slip")
+        if wall_slip is None:
+            wall_slip = DEFAULT_WALL_SLIP.get(boundary)
+        return cls(boundary=boundary, wall_slip=wall_slip)
 
     def refuse_combinations(self, integration: Integration, density: Density, tanks: bool,
                             bodies: bool) -> None:
         """ValueError for layered walls in a scene without `tanks` (dbc) or without tanks
         or bodies (adami), for dbc with `bodies`, or with an integration or density that does
-        not carry their densities."""
+        not carry their densities; for a wall_slip the boundary model does not define."""
+        if self.boundary == "repulsive" and self.wall_slip is not None:
+            raise fail("wall_slip", self.wall_slip,
+                       "boundary='repulsive' walls take no part in the viscous terms (only "
+                       "the Monaghan 2005 normal force): wall_slip needs boundary='adami' "
+                       "(or 'dbc', 'wall-velocity' only)")
+        if self.boundary == "dbc" and self.wall_slip != "wall-velocity":
+            raise fail("wall_slip", self.wall_slip,
+                       "boundary='dbc' is 'wall-velocity' only: dynamic boundary particles "
+                       "are at rest and enter the viscous terms with velocity 0, which "
+                       "DualSPHysics counts as no-slip (its SlipMode 'DBC vel=0'); the "
+                       "no-slip velocity of Adami et al. (2012) needs boundary='adami'")
         if self.boundary == "dbc":
             if not tanks:
                 raise fail("boundary", "dbc", "the scene has no tank walls to build")
@@ -533,14 +576,14 @@ class Parameters:
         "h", "alpha", "nu", "density_method", "delta", "integrator", "gravity", "cfl",
         "periodic", "domain", "on_leave", "density_band", "damping_time", "shifting",
         "derived", "delta_method", "delta_lagged", "boundary", "cells_per_support",
-        "table_skin",
+        "table_skin", "wall_slip",
     )
 
     @classmethod
     def from_flat(cls, **values: Any) -> Parameters:
         """The parameters of a flat record (`as_flat`, as a checkpoint holds it). A name
         missing raises TypeError, but for those the groups default (delta_method,
-        delta_lagged, boundary, cells_per_support, table_skin: checkpoints of earlier
+        delta_lagged, boundary, cells_per_support, table_skin, wall_slip: checkpoints of earlier
         versions lack them); so does a name that is not in `RECORD_NAMES`."""
         groups = {attr: group(**{name: values.pop(name) for name in group.DOCS if name in values})
                   for attr, group in GROUPS.items()}
