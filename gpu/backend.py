@@ -84,7 +84,7 @@ class GpuBackend:
             particles.dim, self.real, plan.has_frames, plan.has_bodies,
             params.integrator, params.shifting, params.density_method == "summation",
             uniform_mass=self.kind_masses is not None, frames_by_id=frames_by_id,
-            table_skin=params.skin > 0)
+            table_skin=params.skin > 0, no_slip=plan.no_slip)
         self.gather = gather_mode(particles.n)
         self.memory_needed = check_device_memory(
             particles.n, len(boundary_rows(particles.kind)), cells, self.fields, self.gather,

@@ -9,7 +9,8 @@
 // by continuity and a Tait pressure, Crespo et al. 2007), PRESSURE_WALLS (dbc or adami: the
 // walls are continuity neighbours of the fluid), ADAMI and PRESSURE_BODIES (boundary
 // 'adami': the walls' and the bodies' pressure extrapolated from the fluid, Adami et al.
-// 2012, by a third kernel, wall_pressure, after the fluid's), and those of sph.cuh.
+// 2012, by a third kernel, wall_pressure, after the fluid's), NO_SLIP (wall_slip 'no-slip':
+// wall_pressure also writes their no-slip velocity v_visc, eqs. 22-23), and those of sph.cuh.
 #include "sph.cuh"
 #include "continuity.cuh"
 
@@ -160,14 +161,33 @@ extern "C" __global__ void update_density_pressure(
     p[a] = tait_pressure(rho[a], P);
 }
 
+#if NO_SLIP
+// v_visc_a = 2 v_a - v~_a, v~_a = sum_f v_f W_af / sum_f W_af (0 where no fluid is near):
+// the fluid's Shepard-smoothed velocity around wall or body particle a mirrored about its own,
+// the velocity the fluid's viscous terms see of it (Adami, Hu & Adams 2012, eqs. 22-23;
+// reference/density.py no_slip_velocity)
+__device__ __forceinline__ void no_slip_velocity(REAL* __restrict__ v_visc,
+                                                 const REAL* __restrict__ v, int a,
+                                                 const REAL velocity_sum[DIM], REAL weights) {
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) {
+        const REAL smoothed = weights > R(0.0) ? velocity_sum[k] / weights : R(0.0);
+        v_visc[a * DIM + k] = R(2.0) * v[a * DIM + k] - smoothed;
+    }
+}
+#endif
+
 // Wall or body particle a's pressure and density from the fluid around it (Adami, Hu &
 // Adams 2012, eq. 27; reference/density.py wall_pressure): p_w = [sum_f p_f W_wf +
 // (g - a_w) . sum_f rho_f r_wf W_wf] / sum_f W_wf, a_w = 0 for a wall and the body's
 // acceleration for a body's particle; no lower than p_background, and p_background where no
 // fluid is near; rho_w from the Tait equation's inverse. Reads only fluid rows and writes
-// only wall and body rows, so one launch after update_density_pressure.
+// only wall and body rows, so one launch after update_density_pressure. With NO_SLIP, also
+// a's no_slip_velocity from the same weights, and zeros in the v_visc rows of the others
+// (every row written: gpu/layout.py RECOMPUTED).
 extern "C" __global__ void wall_pressure(
     const REAL* __restrict__ x,             // input: (n, DIM) positions [m], sorted
+    const REAL* __restrict__ v,             // input: (n, DIM) velocities [m/s] (NO_SLIP)
     REAL* __restrict__ rho,                 // input/output: (n,) densities (fluid in, walls out)
     REAL* __restrict__ p,                   // input/output: (n,) pressures [Pa]
     const signed char* __restrict__ kind,   // input: (n,)
@@ -177,16 +197,23 @@ extern "C" __global__ void wall_pressure(
     const int* __restrict__ cell_end,       // input: (n_cells,)
     const Physics* __restrict__ phys,       // input
     const Grid* __restrict__ grid,          // input
+    REAL* __restrict__ v_visc,              // output: (n, DIM) no-slip velocity [m/s] (NO_SLIP), every row
     int n)                                  // input: particle count
 {
 #if ADAMI || PRESSURE_BODIES
     int a = blockIdx.x * blockDim.x + threadIdx.x;
     if (a >= n) return;
     const int kind_a = kind[a];
-    if (!((ADAMI && kind_a == WALL) || (PRESSURE_BODIES && kind_a == BODY))) return;
+    const bool carries = (ADAMI && kind_a == WALL) || (PRESSURE_BODIES && kind_a == BODY);
     const Grid G = *grid;
-    const int cell_a = cell_of(x, kind, a, G);
-    if (cell_a < 0) return;
+    const int cell_a = carries ? cell_of(x, kind, a, G) : -1;
+    if (cell_a < 0) {
+#if NO_SLIP
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) v_visc[a * DIM + k] = R(0.0);
+#endif
+        return;
+    }
     const Physics P = *phys;
     REAL head_g[DIM];  // g - a_w
 #pragma unroll
@@ -199,6 +226,11 @@ extern "C" __global__ void wall_pressure(
     REAL weights = R(0.0);
     REAL pressure_sum = R(0.0);
     REAL head_sum = R(0.0);  // (g - a_w) . sum_f rho_f r_wf W_wf
+#if NO_SLIP
+    REAL velocity_sum[DIM];  // sum_f v_f W_wf
+#pragma unroll
+    for (int k = 0; k < DIM; ++k) velocity_sum[k] = R(0.0);
+#endif
     auto add_pair = [&](int b) {
         REAL rab[DIM];
         const REAL r2 = pair_vector(x, a, b, P, rab);
@@ -209,6 +241,10 @@ extern "C" __global__ void wall_pressure(
 #pragma unroll
         for (int k = 0; k < DIM; ++k) g_dot_r += head_g[k] * rab[k];
         head_sum += rho[b] * g_dot_r * w;
+#if NO_SLIP
+#pragma unroll
+        for (int k = 0; k < DIM; ++k) velocity_sum[k] += v[b * DIM + k] * w;
+#endif
     };
     sum_pairs(x, a, cell_a, G, P, cell_start, cell_end,
               [&](int b) { return kind[b] == FLUID; }, add_pair);
@@ -216,5 +252,8 @@ extern "C" __global__ void wall_pressure(
     if (weights > R(0.0)) p_w = fmax((pressure_sum + head_sum) / weights, P.p_background);
     p[a] = p_w;
     rho[a] = P.rho0 * pow((p_w - P.p_background) / P.B + R(1.0), R(1.0) / P.gamma);
+#if NO_SLIP
+    no_slip_velocity(v_visc, v, a, velocity_sum, weights);
+#endif
 #endif
 }

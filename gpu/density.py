@@ -37,9 +37,11 @@ def update_pressure(kernels, state, grid_buffer, phys_buffer, density_step) -> N
 
 def wall_pressure(kernels, state, grid_buffer, phys_buffer, body_acc) -> None:
     """The walls' and bodies' pressure and density extrapolated from the fluid's (boundary
-    'adami'; Adami et al. 2012), after the fluid's are updated. body_acc: (nb, DIM) float64
-    device array, each body's acceleration (a placeholder without bodies)."""
+    'adami'; Adami et al. 2012), after the fluid's are updated; compiled with NO_SLIP, also
+    their no-slip velocity v_visc (eqs. 22-23). body_acc: (nb, DIM) float64 device array,
+    each body's acceleration (a placeholder without bodies)."""
     n = state.n
     kernels.wall_pressure((blocks_for(n),), (THREADS,), (
-        state.x, state.rho, state.p, state.kind, state.optional("body_id", np.int32), body_acc,
-        state.cell_start, state.cell_end, phys_buffer, grid_buffer, np.int32(n)))
+        state.x, state.v, state.rho, state.p, state.kind, state.optional("body_id", np.int32),
+        body_acc, state.cell_start, state.cell_end, phys_buffer, grid_buffer,
+        state.optional("v_visc"), np.int32(n)))

@@ -24,6 +24,10 @@
 // too. PRESSURE_BODIES (boundary 'adami' with bodies): body particles too, and a body
 // particle takes the fluid's pair terms with the roles swapped and contact_spring
 // (`body_pressure_sums`) instead of body_reaction and body_contact.
+// NO_SLIP (wall_slip 'no-slip'): the viscous terms (artificial_viscosity, laminar_viscosity)
+// of a fluid particle's pairs with walls and bodies, both ways, take v_ab with the wall or
+// body particle's no-slip velocity v_visc (Adami et al. 2012, eq. 23; density.cu
+// wall_pressure writes it); continuity, momentum's pressure and visc_max keep its own.
 #include "sph.cuh"
 #if ONE_PASS
 #include "continuity.cuh"
@@ -137,8 +141,8 @@ __device__ __forceinline__ void fluid_force_sums(
     const signed char* __restrict__ kind, const REAL* __restrict__ rho_previous,
     const int* __restrict__ frame_id, const int* __restrict__ original_id, int first_boundary,
     const SurfaceFrames& F, const int* __restrict__ cell_start,
-    const int* __restrict__ cell_end, const Physics& P, const Grid& G, REAL acc_a[DIM],
-    REAL& visc_a, REAL& rate, int& count)
+    const int* __restrict__ cell_end, const REAL* __restrict__ v_visc, const Physics& P,
+    const Grid& G, REAL acc_a[DIM], REAL& visc_a, REAL& rate, int& count)
 {
     const REAL rho_a = rho[a];
     const REAL m_a = particle_mass(m, a, FLUID, P);
@@ -177,8 +181,21 @@ __device__ __forceinline__ void fluid_force_sums(
 #endif
             }
 #endif
-            const REAL mu = viscous_speed(vdotr, r2, P);
+            REAL mu = viscous_speed(vdotr, r2, P);
             if (fabs(mu) > visc_a) visc_a = fabs(mu);
+#if NO_SLIP
+            if (kind_b != FLUID) {
+                // the viscous terms see b's no-slip velocity (reference/force.py
+                // viscous_velocities); the time step's mu above keeps its own
+                vdotr = R(0.0);
+#pragma unroll
+                for (int k = 0; k < DIM; ++k) {
+                    vab[k] = va[k] - v_visc[b * DIM + k];
+                    vdotr += vab[k] * rab[k];
+                }
+                mu = viscous_speed(vdotr, r2, P);
+            }
+#endif
             REAL pi_ab = R(0.0);
 #if USE_ARTIFICIAL_VISCOSITY
             pi_ab = artificial_viscosity(vdotr, mu, rho_a, rho[b], P);
@@ -245,8 +262,9 @@ __device__ __forceinline__ void body_pressure_sums(
     int a, int cell_a, const REAL* __restrict__ x, const REAL* __restrict__ v,
     const REAL* __restrict__ rho, const REAL* __restrict__ p, const REAL* __restrict__ m,
     const signed char* __restrict__ kind, const int* __restrict__ body_id,
-    const int* __restrict__ cell_start, const int* __restrict__ cell_end, const Physics& P,
-    const Grid& G, REAL acc_a[DIM], REAL contact_a[DIM])
+    const int* __restrict__ cell_start, const int* __restrict__ cell_end,
+    const REAL* __restrict__ v_visc, const Physics& P, const Grid& G, REAL acc_a[DIM],
+    REAL contact_a[DIM])
 {
     const REAL rho_a = rho[a];
     const REAL pa_rho2 = p[a] / (rho_a * rho_a);
@@ -268,6 +286,16 @@ __device__ __forceinline__ void body_pressure_sums(
         if (kind_b == FLUID) {
             const REAL m_b = particle_mass(m, b, FLUID, P);
             const REAL f = gradient_factor(sqrt(r2), P.inv_h, P.grad_norm);
+#if NO_SLIP
+            // the fluid's viscous terms with a's no-slip velocity, so that the pair's force is
+            // minus the fluid's
+            vdotr = R(0.0);
+#pragma unroll
+            for (int k = 0; k < DIM; ++k) {
+                vab[k] = v_visc[a * DIM + k] - v[b * DIM + k];
+                vdotr += vab[k] * rab[k];
+            }
+#endif
             REAL pi_ab = R(0.0);
 #if USE_ARTIFICIAL_VISCOSITY
             pi_ab = artificial_viscosity(vdotr, viscous_speed(vdotr, r2, P), rho_a, rho[b], P);
@@ -312,6 +340,7 @@ extern "C" __global__ void compute_force(
     REAL* __restrict__ drho,                // output: (n,) continuity rate (ONE_PASS), every row
     short* __restrict__ n_fluid_neighbours, // output: (n,) fluid neighbours (ONE_PASS), every row
     const REAL* __restrict__ rho_previous,  // input: (n,) rho^{n-1} (DELTA_LAGGED)
+    const REAL* __restrict__ v_visc,        // input: (n, DIM) walls' and bodies' no-slip velocity [m/s] (NO_SLIP)
     int n)                                  // input: particle count
 {
     int a = blockIdx.x * blockDim.x + threadIdx.x;
@@ -336,13 +365,13 @@ extern "C" __global__ void compute_force(
     const Physics P = *phys;
     if (cell_a >= 0 && kind_a == FLUID) {
         fluid_force_sums(a, cell_a, x, v, rho, p, m, kind, rho_previous, frame_id, original_id,
-                         first_boundary, F, cell_start, cell_end, P, G, acc_a, visc_a,
-                         rate, count);
+                         first_boundary, F, cell_start, cell_end, v_visc, P, G, acc_a,
+                         visc_a, rate, count);
     }
 #if PRESSURE_BODIES
     else if (cell_a >= 0 && kind_a == BODY) {
         body_pressure_sums(a, cell_a, x, v, rho, p, m, kind, body_id, cell_start, cell_end,
-                           P, G, acc_a, contact_a);
+                           v_visc, P, G, acc_a, contact_a);
     }
 #elif USE_BODIES
     else if (cell_a >= 0 && kind_a == BODY) {

@@ -19,7 +19,8 @@ FORCE_THREADS = 128
 def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
     """acc, contact_acc and visc_max of every particle (sorted order); compiled with
     ONE_PASS (integrator 'verlet-dualsphysics'), also drho and n_fluid_neighbours (with
-    DELTA_LAGGED, the diffusion from rho_start, rho^{n-1})."""
+    DELTA_LAGGED, the diffusion from rho_start, rho^{n-1}); with NO_SLIP the viscous terms
+    of pairs with walls and bodies read their v_visc."""
     n = state.n
     kernels.compute_force((blocks_for(n, FORCE_THREADS),), (FORCE_THREADS,), (
         state.x, state.v, state.rho, state.p, state.optional("m"), state.kind,
@@ -29,5 +30,6 @@ def compute_force(kernels, state, grid_buffer, phys_buffer) -> None:
         state.optional("spacing"), state.optional("curved", np.int8),
         state.cell_start, state.cell_end, phys_buffer, grid_buffer, state.acc,
         state.optional("contact_acc"), state.visc_max, state.drho,
-        state.n_fluid_neighbours, state.optional("rho_start"), np.int32(n)))
+        state.n_fluid_neighbours, state.optional("rho_start"), state.optional("v_visc"),
+        np.int32(n)))
 

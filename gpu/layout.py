@@ -112,7 +112,7 @@ def first_boundary_id(kind: np.ndarray) -> int | None:
 def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
                     integrator: str, shifting: bool, summation: bool = False,
                     uniform_mass: bool = False, frames_by_id: bool = False,
-                    table_skin: bool = False) -> list[Field]:
+                    table_skin: bool = False, no_slip: bool = False) -> list[Field]:
     """The device arrays of a scene's particles.
 
     m, the masses, only where some kind's particles differ in mass (not `uniform_mass`,
@@ -136,6 +136,12 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
 
     x_built, with a table skin (twinsph/grid.py): the positions the table was built from,
     copied from x after each sort, so RECOMPUTED too (one buffer, in the sorted order).
+
+    v_visc, with wall_slip 'no-slip': the velocity the viscous terms see of each wall and
+    body particle (Adami et al. 2012, eq. 23). RECOMPUTED, not gathered: it is a function
+    of the fluid's velocities around each particle, which the wall_pressure kernel, run in
+    every evaluation after the sort and before compute_force, sums again for every row
+    (zero for the fluid's, which nothing reads).
 
     FRAME (walls or bodies): normal, tangent1, tangent2 (3D), spacing, curved, reached
     through the gathered frame_id."""
@@ -169,6 +175,8 @@ def particle_fields(dim: int, real, has_frames: bool, has_bodies: bool,
         fields.append(Field("rho_new", 0, real, RECOMPUTED))
     if table_skin:
         fields.append(Field("x_built", dim, real, RECOMPUTED))
+    if no_slip:
+        fields.append(Field("v_visc", dim, real, RECOMPUTED))
     return fields
 
 

@@ -75,6 +75,11 @@ def compare_stages(sim: Simulation) -> dict[str, float]:
     ref_state, _ = ref.state()
     gpu_state, _ = gpu.state()
     ref_rates, gpu_rates = ref.derivatives(), gpu.derivatives()
+    if sim.plan.no_slip:  # the walls' and bodies' no-slip velocities (wall_pressure)
+        boundary = ref_state.kind != FLUID
+        errors["v_visc"] = relative_max_error(
+            gpu.particles.to_scene_order("v_visc")[boundary], ref.v_visc[boundary])
+        assert errors["v_visc"] <= STAGE_RTOL, ("v_visc", errors["v_visc"])
     errors["rho"] = relative_max_error(gpu_state.rho, ref_state.rho)
     errors["p"] = relative_max_error(gpu_state.p, ref_state.p)
     errors["drho"] = relative_max_error(gpu_rates["drho"], ref_rates["drho"])
@@ -224,28 +229,37 @@ def test_periodic_stages_match_reference_taylor_green_2d():
     compare_stages(sim)
 
 
+#: wall_slip 'no-slip' (NO_SLIP), with artificial viscosity alone and with both viscosities
+NO_SLIP_SETTINGS = [{}, {"wall_slip": "no-slip"},
+                    {"wall_slip": "no-slip", "nu": 1e-4, "alpha": 0.02}]
+NO_SLIP_IDS = ["wall-velocity", "no-slip", "no-slip-laminar"]
+
+
+@pytest.mark.parametrize("slip", NO_SLIP_SETTINGS, ids=NO_SLIP_IDS)
 @pytest.mark.parametrize("dim", [2, 3])
-def test_adami_wall_stages_match_reference(dim):
+def test_adami_wall_stages_match_reference(dim, slip):
     """boundary='adami', stage by stage once the column has reached the far wall: the walls'
     pressures and densities extrapolated from the fluid's (rho, p of every particle are
-    compared) and the fluid's pressure pairs with them."""
+    compared) and the fluid's pressure pairs with them; with no-slip, the walls' no-slip
+    velocities and the viscous terms that read them."""
     dx = 0.0146 if dim == 2 else 0.0292
     sim = Simulation(cases.get("dam-break", dim, dx=dx, boundary="adami",
-                               delta_method="fourtakas"), backend="reference")
+                               delta_method="fourtakas", **slip), backend="reference")
     run_reference_until(sim, lambda s: s.t >= 0.25)
     walls = sim.backend.state()[0].kind == WALL
     assert (sim.backend.state()[0].p[walls] > sim.params.p_background).any()
     compare_stages(sim)
 
 
+@pytest.mark.parametrize("slip", NO_SLIP_SETTINGS, ids=NO_SLIP_IDS)
 @pytest.mark.parametrize("dim", [2, 3])
-def test_stages_match_reference_with_bodies_that_carry_pressure(dim):
+def test_stages_match_reference_with_bodies_that_carry_pressure(dim, slip):
     """boundary='adami' with bodies: once the dam-break wave presses on the box standing on
     the floor, the box particles' extrapolated pressures (with its acceleration), the fluid's
     pairs with them, their reaction, the contact springs and the summed force and torque."""
     size = {} if dim == 2 else {"body_size": (0.1168, 0.1168)}  # 4 dx across in 3D
     scene = cases.get("dam-break-body", dim, dx=0.0146 if dim == 2 else 0.0292,
-                      boundary="adami", delta_method="fourtakas", **size)
+                      boundary="adami", delta_method="fourtakas", **size, **slip)
     sim = Simulation(scene, backend="reference")
     weight = sim.backend.bodies.mass[0] * np.linalg.norm(sim.params.gravity)
     run_reference_until(sim, lambda s: np.linalg.norm(s.backend.bodies.force[0])
@@ -339,6 +353,11 @@ WHOLE_RUNS = [
     ("dam-break-body", 2, {"dx": 0.0146, "boundary": "adami"}),
     ("dam-break-body", 2, {"dx": 0.0146, "boundary": "adami",
                            "integrator": "predictor-corrector"}),
+    # the walls' and bodies' no-slip velocities (NO_SLIP), with the one-pass kernel too
+    ("dam-break-body", 2, {"dx": 0.0146, "boundary": "adami", "wall_slip": "no-slip",
+                           "nu": 1e-4, "alpha": 0.02}),
+    ("dam-break", 2, {"dx": 0.0146, "boundary": "adami", "wall_slip": "no-slip",
+                      "integrator": "verlet-dualsphysics"}),
     # cells of h (cells_per_support 2, DualSPHysics's cells): REACH 2 in every stage
     ("dam-break", 3, {"dx": 0.0292, "integrator": "verlet-dualsphysics", "cells_per_support": 2}),
     ("taylor-green", 2, {"dx": 0.04, "cells_per_support": 2}),
@@ -350,6 +369,7 @@ _INTEGRATOR_IDS = {"predictor-corrector": "-pc", "verlet-dualsphysics": "-vd"}
                          ids=[f"{n}-{d}d" + _INTEGRATOR_IDS.get(p.get("integrator"), "")
                               + ("-lagged" if p.get("delta_lagged") else "")
                               + (f"-{p['boundary']}" if "boundary" in p else "")
+                              + ("-no-slip" if p.get("wall_slip") == "no-slip" else "")
                               + (f"-cells{p['cells_per_support']}"
                                  if "cells_per_support" in p else "")
                               for n, d, p in WHOLE_RUNS])

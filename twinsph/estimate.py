@@ -171,7 +171,9 @@ def _device_estimate(scene: Scene, params: Parameters, n: int, n_boundary: int, 
                              bool(scene.bodies), params.integrator, params.shifting,
                              params.density_method == "summation",
                              uniform_mass=len({b.density for b in scene.bodies}) <= 1,
-                             frames_by_id=True, table_skin=params.skin > 0)
+                             frames_by_id=True, table_skin=params.skin > 0,
+                             no_slip=params.boundary == "adami"
+                             and params.wall_slip == "no-slip")
     needed = estimate_device_bytes(n, n_boundary, cells, fields, gather_mode(n))
     try:
         import cupy

@@ -31,6 +31,9 @@ class StagePlan:
     adami: bool = False
     #: boundary 'adami' with bodies: their particles' pressure extrapolated as a wall's
     pressure_bodies: bool = False
+    #: boundary 'adami', wall_slip 'no-slip': the walls' and bodies' no-slip velocity in the
+    #: fluid's viscous terms (Adami et al. 2012, eqs. 22-23)
+    no_slip: bool = False
 
     @property
     def pressure_walls(self) -> bool:
@@ -97,6 +100,8 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
     if adami:
         density_terms.append("the walls' pressure extrapolated from the fluid (Adami et al. "
                              "2012), no lower than p_background")
+    pressure_bodies = has_bodies and params.boundary == "adami"
+    no_slip = (adami or pressure_bodies) and params.wall_slip == "no-slip"
     if params.shifting:
         density_terms.append("particle shifting vector (Sun et al. 2017)")
     force_terms = ["pressure gradient (symmetric)"]
@@ -110,7 +115,6 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         force_terms.append("the walls' extrapolated pressure (Adami et al. 2012)")
     elif has_walls:
         force_terms.append("wall repulsion (Monaghan 2005)")
-    pressure_bodies = has_bodies and params.boundary == "adami"
     if pressure_bodies:
         density_terms.append("the body particles' pressure extrapolated from the fluid with "
                              "the body's acceleration (Adami et al. 2012)")
@@ -120,6 +124,10 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         force_terms.append("body repulsion and reaction (Monaghan 2005)")
         if has_walls:
             force_terms.append("body-wall contact")
+    if no_slip:
+        density_terms.append("the walls' and bodies' no-slip velocity 2 v_w - v~_w (Adami "
+                             "et al. 2012, eqs. 22-23)")
+        force_terms.append("the viscous terms with walls and bodies at their no-slip velocity")
     if any(g != 0.0 for g in params.gravity):
         force_terms.append("gravity")
     table_terms = ["cell hash", "linked lists / sort by hash"]
@@ -142,4 +150,4 @@ def make_plan(params: Parameters, particles: Particles) -> StagePlan:
         terms["advect"] = [f"verlet-dualsphysics (Euler step every {VERLET_EULER_EVERY})",
                            "Monaghan & Kos (1999) adaptive time step"]
     return StagePlan(params.dim, params.integrator, params.density_method, has_walls,
-                     has_bodies, terms, dbc, adami, pressure_bodies)
+                     has_bodies, terms, dbc, adami, pressure_bodies, no_slip)
