@@ -152,7 +152,7 @@ def test_wall_slip_defaults_by_boundary_model():
 # ------------------------------------------------------------------ a decaying shear wave
 
 WIDTH = 0.1  # the tank's inside width [m]
-DEPTH = 0.3  # the water's depth [m]
+DEPTH = 0.2  # the water's depth [m]
 NU = 1e-3  # [m^2/s]
 V0 = 0.02  # the wave's initial amplitude [m/s]: Re = V0 WIDTH / nu = 2
 
@@ -164,7 +164,7 @@ def _shear_wave_amplitude_error(wall_slip: str, t_end: float) -> float:
     between two no-slip walls, v = V0 exp(-nu k^2 t) sin(k x) (away from the floor and the
     free surface, where the flow turns). Returns |A/A_exact - 1| at t_end, A the
     least-squares amplitude of sin(k x) over the middle third of the depth."""
-    dx = WIDTH / 20
+    dx = WIDTH / 40
     scene = Scene(2, dx, boundary="adami", wall_slip=wall_slip, nu=NU, alpha=0.0,
                   gravity=(0.0, -1.0), delta_method="fourtakas")
     scene.add_tank((0.0, 0.0), (WIDTH, DEPTH + 0.05))
@@ -183,11 +183,15 @@ def _shear_wave_amplitude_error(wall_slip: str, t_end: float) -> float:
     return abs(amplitude / (V0 * np.exp(-NU * k * k * sim.t)) - 1.0)
 
 
+@pytest.mark.slow
 def test_no_slip_walls_damp_a_shear_wave_at_the_viscous_rate_and_the_wall_velocity_does_not():
-    """After one e-folding time 1/(nu k^2) = 0.25 s: within 3% of the exact amplitude with
-    no-slip; the walls' own velocity in the viscous terms (a partial slip) at least three
-    times further off."""
-    errors = {slip: _shear_wave_amplitude_error(slip, 0.25)
+    """At 40 spacings across, 0.1 s in (0.4 of the e-folding time 1/(nu k^2)): the amplitude
+    within 0.4% of the exact one with no-slip (measured 0.01%); the walls' own velocity in
+    the viscous terms, a partial slip, decays it too slowly (measured 1.25%). About 2 x 100
+    s on two cores. At 20 spacings both are far off (18% and 28% at 0.25 s): Adami's v~ is a
+    smoothed, not an extrapolated, velocity, so the deeper wall layers see too little of
+    the shear."""
+    errors = {slip: _shear_wave_amplitude_error(slip, 0.1)
               for slip in ("no-slip", "wall-velocity")}
-    assert errors["no-slip"] < 0.03, errors
-    assert errors["wall-velocity"] > 3 * errors["no-slip"], errors
+    assert errors["no-slip"] < 0.004, errors
+    assert errors["wall-velocity"] > max(0.008, 3 * errors["no-slip"]), errors

@@ -73,7 +73,7 @@ DEFAULT_H_OVER_DX = {"wendland": 1.5, "cubic": 1.3}
 
 
 #: The damping ratio of one contact spring between a body's particle and a wall's or another
-#: body's where bodies carry pressure (docs/theory.md section 13.3; reference/force.py
+#: body's where bodies carry pressure (docs/theory.md section 13.4; reference/force.py
 #: `contact_spring`): critical for the pair; a body resting on many contacts is damped
 #: less, by the square root of the share of its particles' mass in contact.
 CONTACT_DAMPING_RATIO = 1.0
