@@ -34,6 +34,9 @@
 #    3D; TWINSPH_SKINS_2D, TWINSPH_SKINS_3D, TWINSPH_SKIN_CELLS_2D, TWINSPH_SKIN_CELLS_3D),
 #    timed after TWINSPH_SKIN_DEVELOPED (0.2) simulated seconds of flow (~4 min); in 2D
 #    with delta_lagged, without which the float32 one-pass run stops near t = 0.07 s.
+#    "faults": benchmarks/fault_matrix.py on the GPU (TWINSPH_FAULTS_BOUNDARY, default adami;
+#    TWINSPH_FAULTS_S seconds in all, default 400; TWINSPH_FAULTS_ROW_S a row, default 60),
+#    written to $OUT/fault_matrix.json after every row.
 #    TWINSPH_BENCH_SIZES="" leaves out step 4. TWINSPH_GIT_COMMIT names the
 #    commit where the machine has no git.
 set -uo pipefail
@@ -266,6 +269,13 @@ if [ -z "${TWINSPH_NO_STUDIES:-}" ]; then
             fi
             timeout 150 python -m benchmarks.big_scene --size 1e8 --steps 3 \
                 --out "$BENCH/big_scene-3d-1e8.json"
+            pack
+        fi
+        if wants faults; then  # every shipped case with walls that carry pressure, run to its end
+            timeout "${TWINSPH_FAULTS_S:-400}" python -m benchmarks.fault_matrix --backend gpu \
+                --boundary "${TWINSPH_FAULTS_BOUNDARY:-adami}" \
+                --budget-s "$(( ${TWINSPH_FAULTS_S:-400} - 20 ))" --row-s "${TWINSPH_FAULTS_ROW_S:-60}" \
+                --out "$OUT/fault_matrix.json"
             pack
         fi
         if wants onepass; then  # where the float32 one-pass runs stop, and delta_lagged
