@@ -44,18 +44,21 @@ cd "$(dirname "$0")/.."
 OUT="${OUT:-benchmarks/results/local}"
 mkdir -p "$OUT"
 export PYTHONUNBUFFERED=1
+command_line="$0 $*"
 
 python -m pip install --no-deps --no-build-isolation -e . -q 2>&1 | tail -2
 nvidia-smi -L | tee "$OUT/nvidia-smi.txt"
 
 status=0
 if [ -z "${TWINSPH_BENCH_ONLY:-}" ]; then
-    python -m pytest -m gpu tests/ -v -rA -p no:cacheprovider ${TWINSPH_TEST_ARGS:-} 2>&1 \
+    # TWINSPH_TEST_ARGS as the shell would split it, quotes kept (-k "a or b")
+    eval "set -- ${TWINSPH_TEST_ARGS:-}"
+    python -m pytest -m gpu tests/ -v -rA -p no:cacheprovider "$@" 2>&1 \
         | tee "$OUT/gpu_tests.log"
     status=${PIPESTATUS[0]}
 fi
 
-python - "$OUT" "$0 $*" <<'PY' 2>&1 | tee "$OUT/gpu_bench.log"
+python - "$OUT" "$command_line" <<'PY' 2>&1 | tee "$OUT/gpu_bench.log"
 import datetime
 import json
 import os

@@ -113,8 +113,10 @@ def default_dx(p: dict, dim: int) -> float:
 
 
 def scheme(p: dict, dim: int, overrides: dict) -> dict:
-    """The scene's defaults throughout, the wall model among them."""
-    return {}
+    """The scene's defaults, the wall model among them, but for on_leave = 'drop': the tank
+    is open at the top, and the sheet the impact throws up the near wall flies over it (2D,
+    dx = 0.004 m, t = 0.79 s), as it leaves the experiment's tank."""
+    return {"on_leave": "drop"}
 
 
 def t_end(p: dict, dim: int) -> float:

@@ -340,7 +340,8 @@ def test_dam_break_box_is_listed_with_its_defaults(capsys):
     assert info.dx == pytest.approx(0.0161)  # box height / 10
     assert info.t_end == 1.0
     assert info.c0 == pytest.approx(10 * math.sqrt(2 * 9.81 * 0.55))
-    assert info.scheme == {}  # the wall model and the rest: the scene's defaults
+    # the wall model and the rest: the scene's defaults; splash over the open top is dropped
+    assert info.scheme == {"on_leave": "drop"}
     assert any("Kleefsman" in source for source in info.sources)
 
 
