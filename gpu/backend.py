@@ -51,6 +51,7 @@ class GpuBackend:
     name = "gpu"
     read_interval = 50  # steps between host reads of the clock and the fault record
     fault_time_step_calls = None  # set by `check` when it finds a fault
+    fault_place = ""  # one process: nothing to add to a fault's message
 
     def __init__(self, particles: Particles, bodies: Bodies, params: Parameters,
                  plan: StagePlan, domain, precision: str | None = None,

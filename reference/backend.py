@@ -33,6 +33,7 @@ class ReferenceBackend:
     device = "CPU, one thread (Numba)"
     read_interval = 1  # the host owns the state: it can look at every step
     fault_time_step_calls = None  # a fault is known in the step it happens in
+    fault_place = ""  # one process: nothing to add to a fault's message
     # the Numba functions of the per-particle stages; the multi-core backend (twinsph.cpu)
     # puts its loops over the same per-particle functions here
     density_stage = staticmethod(compute_density_pressure)

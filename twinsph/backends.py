@@ -49,7 +49,12 @@ def resolve_backend(name: str) -> tuple[str, str]:
 
 def make_backend(name: str, particles, bodies, params, plan, domain, precision=None,
                  cuda_graphs: bool = False):
-    """The backend `name` for these particles (`cuda_graphs`: the GPU's step graphs)."""
+    """The backend `name` for these particles (`cuda_graphs`: the GPU's step graphs); under
+    `mpiexec` with several ranks, the CPU backends' slab of the domain (twinsph/ranks)."""
+    from .ranks.world import world_size
+
+    if world_size() > 1:
+        return _rank_backend(name, particles, bodies, params, plan, domain, precision)
     if name == "gpu":
         from twinsph.gpu.backend import GpuBackend
 
@@ -61,3 +66,20 @@ def make_backend(name: str, particles, bodies, params, plan, domain, precision=N
     from twinsph.reference.backend import ReferenceBackend
 
     return ReferenceBackend(particles, bodies, params, plan, domain, precision)
+
+
+def _rank_backend(name, particles, bodies, params, plan, domain, precision):
+    """The rank backend (twinsph/ranks/backend.py) for 'parallel' (the cores a rank gets:
+    Numba's threads over the ranks) or 'reference' (one thread a rank)."""
+    import numba
+
+    from .ranks.backend import RankBackend
+    from .ranks.world import communicator
+
+    comm = communicator()
+    if name == "gpu":
+        raise ValueError(f"backend='gpu' under {comm.size} MPI ranks is not supported yet "
+                         "(issue 26): use --backend parallel or reference")
+    threads = 1 if name == "reference" else max(1, numba.get_num_threads() // comm.size)
+    return RankBackend(particles, bodies, params, plan, domain, precision, comm=comm,
+                       name=name, threads=threads)

@@ -25,6 +25,7 @@ from .faults import NO_FAULT, SimulationFault
 from .geometry import build_particles, default_domain
 from .particles import BODY, FLUID, WALL, Particles
 from .plan import STAGES, StagePlan, make_plan
+from .ranks.world import world_rank, world_size
 from .recorder import MAX_CHECKPOINTS, MAX_SAMPLES, MAX_SNAPSHOTS, Recorder, check_interval
 from .scene import VERLET_EULER_EVERY, Parameters, Scene, check_run_settings, require_scene
 
@@ -286,14 +287,16 @@ class Simulation:
         code, particle = self.backend.check()
         if code == NO_FAULT:
             return
-        step, detail = self.steps, ""
+        step, seen, t = self.steps, "", self.t
         calls = self.backend.fault_time_step_calls
         if calls is not None:  # the GPU's record says which step; the host read it later
             # the step that ended with time_step call number calls + 1 (set-up makes one)
             step = self._first_backend_step + calls - self._setup_time_steps + 1
             if step != self.steps:
-                detail = f"seen when the record was read at step {self.steps}, t = {self.t:.6g} s"
-        raise SimulationFault(code, step, self.t if not detail else math.nan, particle, detail)
+                seen = f"seen when the record was read at step {self.steps}, t = {self.t:.6g} s"
+                t = math.nan
+        detail = "; ".join(d for d in (seen, self.backend.fault_place) if d)
+        raise SimulationFault(code, step, t, particle, detail)
 
     # ----------------------------------------------------------------- the loop
     def _steps_to_next_read(self, next_event: float, steps_left: int | None) -> int:
@@ -454,7 +457,7 @@ def simulate(
     if checkpoint_interval is not None and out is None:
         raise ValueError(f"checkpoint_interval={checkpoint_interval!r} is not valid without "
                          "out=: checkpoints are written in the output folder")
-    if out is not None:
+    if out is not None and world_rank() == 0:  # under mpiexec, rank 0 writes the folder
         check_output_folder(Path(out))
     estimate = None
     if restart is not None:
@@ -482,11 +485,14 @@ def simulate(
     recorder.gauges = gauges
     writer = None
     if out is not None:
-        writer = RunWriter(Path(out), sim, case=case, case_params=case_params,
-                           output_interval=output_interval or max(t_end, 1e-12) / 20,
-                           checkpoint_interval=checkpoint_interval, vtk=vtk,
-                           surface=surface, gauges=gauges,
-                           estimate=estimate.as_dict() if estimate is not None else None)
+        writer_class = RunWriter
+        if world_size() > 1:  # rank 0 writes, every rank gathers (twinsph/ranks/output.py)
+            from .ranks.output import RankWriter as writer_class
+        writer = writer_class(Path(out), sim, case=case, case_params=case_params,
+                              output_interval=output_interval or max(t_end, 1e-12) / 20,
+                              checkpoint_interval=checkpoint_interval, vtk=vtk,
+                              surface=surface, gauges=gauges,
+                              estimate=estimate.as_dict() if estimate is not None else None)
         recorder.writer = writer
     start_steps = sim.steps
     wall_start = time.perf_counter()

@@ -24,6 +24,9 @@ class Backend(Protocol):
     #: time steps computed when the faulty step ended, where a backend learns of a fault
     #: later than the step it happened in (the GPU); None where it knows at once
     fault_time_step_calls: int | None
+    #: where the last fault was found, in words, for the fault's message ('' on one process;
+    #: 'found on rank 1 of 2' under MPI, twinsph/ranks)
+    fault_place: str
 
     @property
     def lost(self) -> int:

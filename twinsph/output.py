@@ -124,6 +124,10 @@ class RunWriter:
         self.start_steps = sim.steps  # this run's own steps: its speed counts only those
         self.wall_start = None  # set by `started`
         self.series: dict[str, str] = {}
+        self._prepare_folder()
+
+    def _prepare_folder(self) -> None:
+        """The run folder and its snapshots/ folder, checked writable."""
         check_output_folder(self.out)
         (self.out / "snapshots").mkdir(parents=True, exist_ok=True)
 
@@ -213,7 +217,13 @@ class RunWriter:
 
     def write_record(self, sim, status: str, stopped: str | None = None,
                      wall_time: float | None = None) -> None:
-        """run.json as the run stands: 'running' (rewritten at each snapshot), 'finished'
+        """run.json as the run stands (`record`)."""
+        record = self.record(sim, status, stopped, wall_time)
+        atomic_write_text(self.out / "run.json", json.dumps(_jsonable(record), indent=2))
+
+    def record(self, sim, status: str, stopped: str | None = None,
+               wall_time: float | None = None) -> dict:
+        """What run.json holds as the run stands: 'running' (rewritten at each snapshot), 'finished'
         or 'stopped'. Speed figures count this run's own steps and wall time (a restart's
         steps since its checkpoint); compile_time_s is the first call of each stage less a
         typical later call (Numba's or CuPy's compilation, or loading it from the cache),
@@ -264,4 +274,4 @@ class RunWriter:
             "versions": versions(),
             "git_commit": git_commit(),
         }
-        atomic_write_text(self.out / "run.json", json.dumps(_jsonable(record), indent=2))
+        return record

@@ -1,0 +1,332 @@
+"""The rank backend: the multi-core backend's stages over one slab's particles and its halo.
+
+Each rank holds its own particles (the owned rows, 0..n_owned-1) and, after them, halo copies
+of the particles its pair sums read (twinsph/ranks/halo.py). The stages of twinsph.cpu run
+their loops over the owned rows only: the halo rows get no rates, are never advected and
+are never checked; they are overwritten by their owners' values before every pair pass
+that follows a change (`refresh_halo`). At every table rebuild the cuts are chosen again
+(twinsph/ranks/decomposition.py), the particles whose column now lies in another slab
+migrate there with every row they carry, and the halo is chosen again.
+
+Every cell's list runs in ascending global particle index (`link_in_rank_order` over the
+rows sorted by index), as the serial tables' lists do, and every particle's sum walks the
+same cells in the same order, so each rate equals the one-rank run's to the bit; the time
+step is the minimum over the ranks (exact), and so are the table-skin decisions (maximum
+displacement). Global read-outs (the state, the rates, the faults, the front) are
+collectives: every rank runs the same driver and calls them at the same steps.
+
+Not here yet: bodies (their force and torque sums over ranks), checkpoints, the GPU.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cpu import loops
+from ..cpu.backend import _BODY_PARTICLE_FIELDS, _PARTICLE_FIELDS, ParallelBackend, balanced_blocks
+from ..faults import NO_FAULT
+from ..grid import keeps_table, rebuilds_early
+from ..particles import LOST
+from ..reference.advect import FORCES_ONLY, NONE_FAR, fluid_time_step, time_step
+from ..reference.periodic import wrap_into_box
+from ..reference.table import largest_displacement, table_pairs
+from ..reference.watch import first_fault
+from . import halo
+from .decomposition import Slabs, balanced_slabs, columns_of, cut_axis, working_counts
+from .transport import exchange_counts, send_rows
+
+#: The backend's own per-row arrays (beyond the particles' fields), in the order they travel.
+_OWN_ROW_FIELDS = ("drho", "acc", "contact_acc", "visc_max", "n_fluid_neighbours", "x_start",
+                   "v_start", "rho_start", "rank")
+
+
+class RankBackend(ParallelBackend):
+    """ParallelBackend over one rank's slab: `comm` an mpi4py communicator; `name` the
+    backend asked for ('parallel', or 'reference': the same loops on one thread a rank)."""
+
+    def __init__(self, particles, bodies, params, plan, domain, precision=None,
+                 comm=None, name: str = "parallel", threads: int | None = None) -> None:
+        if bodies.n > 0:
+            raise ValueError(f"a scene with {bodies.n} bodies is not supported under "
+                             f"{comm.size} MPI ranks yet: the body force and torque sums "
+                             "over ranks are not written (issue 26); run it on one process")
+        super().__init__(particles, bodies, params, plan, domain, precision, threads=threads)
+        self.name = name
+        self.comm = comm
+        self.fault_place = ""
+        self.axis = cut_axis(self.grid)
+        # the first slabs from the whole scene, which every rank holds: keep the own rows
+        kind = self.particles.kind
+        column = columns_of(self.particles.x, self.grid, self.axis)
+        self.slabs = self._slabs_of(working_counts(column, kind, self.grid.shape[self.axis]))
+        self.n_owned = self.particles.n
+        self._take_rows(np.flatnonzero(self.slabs.owner_of(column) == comm.rank))
+        self.n_owned = self.particles.n
+        self.halo_sent = [np.empty(0, np.int64)] * comm.size
+        self.halo_counts = np.zeros(comm.size, np.int64)
+        self.halo_fresh = False
+        self.migrated = 0  # particles that changed rank at table rebuilds, over all ranks
+        self._set_blocks()
+        self.device = (f"CPU, rank {comm.rank} of {comm.size}: {self.workers} of "
+                       f"{self.threads} threads (Numba, nogil)")
+
+    # ------------------------------------------------------------------ the rows
+    def _row_arrays(self) -> dict[str, tuple[object, str]]:
+        """Every per-row array: name -> (holder, attribute)."""
+        rows = {f: (self.particles, f) for f in _PARTICLE_FIELDS}
+        rows |= {f: (self.bodies, f) for f in _BODY_PARTICLE_FIELDS}
+        rows |= {f: (self, f) for f in _OWN_ROW_FIELDS}
+        if self.phys.use_shifting:  # else a (1, d) placeholder
+            rows["shift"] = (self, "shift")
+        if self.x_built is not None:
+            rows["x_built"] = (self, "x_built")
+        rows["cell_of"] = (self, "cell_of")
+        rows["next_in_cell"] = (self, "next_in_cell")
+        return rows
+
+    def _take_rows(self, index: np.ndarray) -> None:
+        """Keep only the rows `index`, in that order."""
+        for holder, attribute in self._row_arrays().values():
+            setattr(holder, attribute, np.take(getattr(holder, attribute), index, axis=0))
+
+    def _append_rows(self, received: dict[str, np.ndarray], count: int) -> None:
+        """Append `count` rows: the arrays in `received` by name, zeros for the others."""
+        for name, (holder, attribute) in self._row_arrays().items():
+            array = getattr(holder, attribute)
+            extra = received.get(name)
+            if extra is None:
+                extra = np.zeros((count, *array.shape[1:]), array.dtype)
+            setattr(holder, attribute, np.concatenate((array, extra)))
+
+    def _send(self, names, rows_to) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """The rows `rows_to` of the arrays `names`, sent to every rank: what came here,
+        by name, and (R,) how many rows came from each rank."""
+        rows = self._row_arrays()
+        arrays = [getattr(*rows[name]) for name in names]
+        counts = exchange_counts(self.comm, np.array([len(r) for r in rows_to]))
+        counts[self.comm.rank] = 0
+        incoming = send_rows(self.comm, arrays, rows_to, counts)
+        return dict(zip(names, incoming, strict=True)), counts
+
+    def _set_blocks(self) -> None:
+        """The threads' blocks over the owned rows only (halo rows get no work)."""
+        kind = self.particles.kind[:self.n_owned]
+        self.workers = self.workers_for(kind)
+        self.blocks = balanced_blocks(kind, self.workers)
+        self.even_blocks = np.linspace(0, self.n_owned, self.workers + 1).astype(np.int64)
+
+    def _slabs_of(self, counts: np.ndarray) -> Slabs:
+        return balanced_slabs(counts, self.comm.size, self.axis,
+                              bool(self.grid.periodic[self.axis]))
+
+    # ------------------------------------------------------------------ the table
+    def table_is_kept(self) -> bool:
+        """The serial rule (ReferenceBackend.table_is_kept) on the largest displacement
+        over every rank, so that all ranks rebuild at the same calls."""
+        if self.x_built is None or self.table_builds == 0:
+            return False
+        last, before = self.moved
+        if rebuilds_early(last, before, self.params.skin):
+            return False
+        n, pt = self.n_owned, self.particles
+        moved = largest_displacement(pt.x[:n], self.x_built[:n], pt.kind[:n], self.grid)
+        moved = self.comm.allreduce(moved if np.isfinite(moved) else np.inf, op=_max())
+        if not keeps_table(moved, self.params.skin):
+            return False
+        self.moved = (moved, last)
+        return True
+
+    def rebuild_table(self) -> None:
+        """New cuts, migration, a new halo, then the lists of every local row."""
+        self._take_rows(np.arange(self.n_owned))  # the old halo goes
+        pt = self.particles
+        if self.grid.periodic.any():
+            wrap_into_box(pt.x, self.grid.periodic, self.grid.lo, self.grid.box_length)
+        self._hash_rows()
+        outside = (self.cell_of < 0) & (pt.kind != LOST)
+        dropped = 0
+        if outside.any() and self.params.on_leave == "drop":
+            pt.kind[outside] = LOST
+            dropped = int(np.count_nonzero(outside))
+        self.lost += self.comm.allreduce(dropped)
+        self._migrate()
+        if self.reorder_interval and self.table_builds % self.reorder_interval == 0:
+            self._reorder_owned()
+        self._build_halo()
+        self._hash_rows()
+        self.slot_of = np.argsort(self.rank, kind="stable")  # rows in ascending index
+        loops.link_in_rank_order(self.particles.kind, self.head, self.next_in_cell,
+                                 self.cell_of, self.slot_of)
+        self._set_blocks()
+        self.halo_fresh = True
+
+    def _hash_rows(self) -> None:
+        pt = self.particles
+        bounds = np.array([0, pt.n], np.int64)
+        self.run_blocks(loops.hash_block, bounds, pt.x, pt.kind, self.grid, self.cell_of)
+
+    def _columns(self) -> np.ndarray:
+        return columns_of(self.particles.x, self.grid, self.axis)
+
+    def _migrate(self) -> None:
+        """Cuts from the counts over every rank; rows whose column is now another rank's go
+        there with all they carry (a particle outside the grid, or lost, stays)."""
+        pt, me = self.particles, self.comm.rank
+        column = self._columns()
+        counts = working_counts(column, pt.kind, self.grid.shape[self.axis])
+        self.comm.Allreduce(counts.copy(), counts, op=_sum())
+        self.slabs = self._slabs_of(counts)
+        owner = self.slabs.owner_of(column)
+        owner[self.cell_of < 0] = me
+        rows_to = [np.flatnonzero(owner == s) for s in range(self.comm.size)]
+        names = [name for name in self._row_arrays() if name not in ("cell_of", "next_in_cell")]
+        received, counts = self._send(names, rows_to)
+        self.migrated += self.comm.allreduce(int(counts.sum()))
+        self._take_rows(rows_to[me])
+        self._append_rows(received, int(counts.sum()))
+        self.n_owned = self.particles.n
+        self._hash_rows()
+
+    def _reorder_owned(self) -> None:
+        """The owned rows in the order of their cells, ties by index (cpu/backend.py
+        `reorder`: neighbours near each other in memory); the lists do not depend on it."""
+        cell = np.where(self.cell_of < 0, np.iinfo(np.int64).max, self.cell_of)
+        self._take_rows(np.lexsort((self.rank, cell)))
+
+    def _build_halo(self) -> None:
+        """Copies of the rows within the stencil's reach of each other slab, sent there."""
+        column = self._columns()
+        listed = (self.cell_of >= 0) & (self.particles.kind != LOST)
+        self.halo_sent = halo.rows_to(self.slabs, column, listed, self.grid.reach,
+                                      self.comm.rank)
+        names = (*_PARTICLE_FIELDS, *_BODY_PARTICLE_FIELDS, "rho_start", "rank")
+        received, self.halo_counts = self._send(names, self.halo_sent)
+        self._append_rows(received, int(self.halo_counts.sum()))
+
+    def refresh_halo(self) -> None:
+        """The halo rows brought up to their owners' state, if a stage changed it."""
+        if self.halo_fresh:
+            return
+        pt = self.particles
+        fields = {"x": pt.x, "v": pt.v, "rho": pt.rho, "p": pt.p, "rho_start": self.rho_start}
+        halo.refresh(self.comm, fields, self.n_owned, self.halo_sent, self.halo_counts)
+        self.halo_fresh = True
+
+    # ------------------------------------------------------------------ stages
+    def density_stage(self, state, table, phys, density_step, rates) -> None:
+        self.refresh_halo()
+        self.run_blocks(loops.density_block, self.blocks, state, table, phys, rates,
+                        scratch=True)
+        self.run_blocks(loops.update_block, self.even_blocks, state, table, phys, density_step,
+                        rates)
+        self.halo_fresh = False
+        if phys.adami:
+            self.refresh_halo()
+            self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys,
+                            scratch=True)
+            self.halo_fresh = False
+
+    def force_stage(self, state, frames, table, phys, rates) -> None:
+        self.refresh_halo()
+        super().force_stage(state, frames, table, phys, rates)
+
+    def pressure_stage(self, state, table, phys) -> None:
+        self.run_blocks(loops.pressure_block, self.even_blocks, state, table, phys)
+        self.halo_fresh = False
+        if phys.adami:
+            self.refresh_halo()
+            self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys,
+                            scratch=True)
+            self.halo_fresh = False
+
+    def advect_stage(self, phase, dt, damping, max_move, motion, start, rank, phys) -> int:
+        if phase == FORCES_ONLY:
+            return -1
+        self.halo_fresh = False
+        far = min(self.run_blocks(loops.advect_block, self.even_blocks, phase, dt, damping,
+                                  max_move, motion, start, rank, phys))
+        return int(far) if far != NONE_FAR else -1
+
+    def find_surface(self) -> np.ndarray:
+        self.refresh_halo()
+        return super().find_surface()
+
+    # ------------------------------------------------------------------ the driver's view
+    def time_step(self) -> float:
+        """The serial dt: the largest acceleration and viscous speed over every rank."""
+        n = self.n_owned
+        dt_f, dt_cv = fluid_time_step(self.acc[:n], self.visc_max[:n],
+                                      self.particles.kind[:n], self.phys)
+        dt_f = self.comm.allreduce(dt_f, op=_min())
+        dt_cv = self.comm.allreduce(dt_cv, op=_min())
+        return time_step(dt_f, dt_cv, np.inf, self.phys)
+
+    def check(self) -> tuple[int, int]:
+        """The serial rule over every rank: the fault of the lowest particle index, then the
+        lowest code; `fault_place` names the rank that found it."""
+        n, pt = self.n_owned, self.particles
+        code, slot = first_fault(pt.x[:n], pt.v[:n], pt.rho[:n], pt.kind[:n], self.cell_of[:n],
+                                 self.params.rho0, self.params.density_band, self.rank[:n])
+        faults = [(int(self.rank[slot]), int(code))] if code != NO_FAULT else []
+        if self.fault[0] != NO_FAULT:
+            faults.append((self.fault[1], self.fault[0]))
+        mine = min(faults) if faults else None
+        found = [(f, r) for r, f in enumerate(self.comm.allgather(mine)) if f is not None]
+        if found:
+            (particle, code), where = min(found)
+            self.fault = (code, particle)
+            self.fault_place = f"found on rank {where} of {self.comm.size}"
+        return self.fault
+
+    def in_original_order(self, array: np.ndarray) -> np.ndarray:
+        """The owned rows of a per-row array from every rank, in global particle order."""
+        n = self.n_owned
+        pieces = self.comm.allgather((self.rank[:n], array[:n]))
+        total = sum(len(index) for index, _ in pieces)
+        out = np.empty((total, *array.shape[1:]), array.dtype)
+        for index, values in pieces:
+            out[index] = values
+        return out
+
+    def front_position(self) -> float:
+        n, pt = self.n_owned, self.particles
+        held = (pt.kind[:n] == 0) & (self.n_fluid_neighbours[:n] >= 3)
+        front = float(pt.x[:n][held, 0].max()) if held.any() else -np.inf
+        front = self.comm.allreduce(front, op=_max())
+        return front if np.isfinite(front) else float("nan")
+
+    def neighbour_pairs(self) -> np.ndarray:
+        pt = self.particles
+        pairs = table_pairs(pt.x, self.grid, self.head, self.next_in_cell, self.cell_of)
+        pairs = self.rank[pairs[pairs[:, 0] < self.n_owned]]
+        return np.concatenate(self.comm.allgather(pairs))
+
+    def decomposition(self) -> dict:
+        """The slabs and the rows each rank holds (for run.json; a collective)."""
+        owned = np.array(self.comm.allgather(self.n_owned))
+        halos = np.array(self.comm.allgather(self.particles.n - self.n_owned))
+        record = self.slabs.as_dict(owned, halos, float(self.grid.cell_size[self.axis]),
+                                    float(self.grid.lo[self.axis]))
+        return record | {"migrated_particles": self.migrated, "table_builds": self.table_builds}
+
+    def restart_state(self) -> dict[str, np.ndarray]:
+        raise ValueError(f"checkpoints are not written under {self.comm.size} MPI ranks yet "
+                         "(issue 26): run without --checkpoint-interval")
+
+
+def _max():
+    from mpi4py import MPI
+
+    return MPI.MAX
+
+
+def _min():
+    from mpi4py import MPI
+
+    return MPI.MIN
+
+
+def _sum():
+    from mpi4py import MPI
+
+    return MPI.SUM
