@@ -29,6 +29,11 @@ def resolve_backend(name: str) -> tuple[str, str]:
     takes the GPU where CuPy sees a device, else 'parallel' (bit-identical to 'reference')."""
     if name not in BACKENDS:
         raise ValueError(f"backend={name!r} is not valid: expected one of {BACKENDS}")
+    from .ranks.world import world_size
+
+    if world_size() > 1 and name in ("auto", "reference", "parallel"):
+        name = "parallel" if name == "auto" else name
+        return name, f"asked for; one slab of the domain on each of {world_size()} MPI ranks"
     if name == "reference":
         return "reference", "asked for"
     if name == "parallel":

@@ -28,6 +28,7 @@ from . import __version__
 from .backends import BACKENDS, resolve_backend
 from .faults import SimulationFault
 from .parameters import ADVANCED
+from .ranks.world import world_rank, world_size
 from .scene import PARAMETER_DOCS
 
 EXIT_INPUT, EXIT_FAULT, EXIT_OUTPUT, EXIT_INTERRUPTED = 2, 3, 4, 130
@@ -373,6 +374,8 @@ def remove_stale_outputs(out: Path) -> list[Path]:
         keep |= {out / f for f in record["series"].values()}
     except (OSError, ValueError, KeyError, TypeError):
         return []
+    if world_rank() != 0:  # under mpiexec, rank 0 owns the folder (twinsph/ranks/output.py)
+        return []
     keep |= {out / s["vtk"] for s in record["snapshots"] if "vtk" in s}
     candidates = sorted((out / "snapshots").glob("snap_*.npz"))
     candidates += sorted((out / "snapshots").glob("snap_*.vtu"))
@@ -556,7 +559,7 @@ def command_run(args: argparse.Namespace) -> int:
     print(summary(result, out))
     if args.vtk:
         print(f"ParaView: {out / 'snapshots.pvd'}")
-    if args.render:
+    if args.render and world_rank() == 0:
         render_pictures(out, args)
     return 0
 
@@ -599,6 +602,15 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as stop:  # --help, --version, or a usage error (code 2)
         return int(stop.code or 0)
+    if world_size() > 1:  # under mpiexec: rank 0 speaks, a failing rank stops them all
+        from .ranks.world import on_every_rank
+
+        return on_every_rank(_handle, args, agreed=(0, EXIT_FAULT))
+    return _handle(args)
+
+
+def _handle(args: argparse.Namespace) -> int:
+    """The subcommand's handler; its errors as one line and an exit code."""
     try:
         return args.handler(args)
     except ValueError as error:  # bad input: a case or scheme parameter, the backend

@@ -59,3 +59,36 @@ def world_rank() -> int:
         if value is not None and value.isdigit():
             return int(value)
     return 0
+
+
+def on_every_rank(handle, args, agreed: tuple[int, ...] = (0,)) -> int:
+    """handle(args) on this rank, the command line's way (twinsph/cli.py): rank 0 prints
+    what a one-process run prints; the others print nothing and run without a progress bar.
+
+    An exit code in `agreed` is one every rank reaches together (success; a fault, which
+    every rank learns from the same collective at the same step, rank 0's line naming the
+    rank that found it): the ranks then leave together. Any other (a refusal, an exception
+    on one rank) stops every rank at once (MPI_Abort with that code), the rank naming
+    itself, so that none waits for ever in a collective for a rank that has left.
+    """
+    import io
+
+    comm = communicator()
+    stop_every_rank_on_error()
+    said = io.StringIO()
+    if comm.rank != 0:
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (for the life of the process)
+        sys.stderr = said
+        if hasattr(args, "no_progress"):
+            args.no_progress = True
+    code = handle(args)
+    if code not in agreed:
+        last = said.getvalue().strip().splitlines()[-1:] or ["(see rank 0)"]
+        if comm.rank != 0:
+            print(f"twinsph: rank {comm.rank} of {comm.size} stopped with exit code {code}: "
+                  f"{last[0]}", file=sys.__stderr__, flush=True)
+        sys.stderr.flush()
+        sys.__stdout__.flush()
+        comm.Abort(code)
+    comm.Barrier()
+    return code
