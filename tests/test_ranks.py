@@ -111,6 +111,17 @@ def test_particles_migrate_across_the_cuts_and_round_a_periodic_axis_as_on_one_r
     assert many["decomposition"]["migrated_particles"] > 0, "no particle crossed a cut"
 
 
+@pytest.mark.slow
+@needs_mpi
+def test_the_cuts_turn_from_the_column_to_the_wave_as_the_dam_breaks(tmp_path):
+    # the column is cut across its height (y); once the wave is 1.25 times longer than the
+    # water is deep, across its length (x): every row migrates, the results do not change
+    one = _one_process("dam-break", 1600, dx=0.0146)
+    many = _ranks(tmp_path, 2, "dam-break", 1600, dx=0.0146)
+    _assert_same_run(one, many, 2)
+    assert many["decomposition"]["axis"] == 0, many["decomposition"]
+
+
 @needs_mpi
 def test_the_command_line_under_two_ranks_writes_one_record_with_the_decomposition(tmp_path):
     out = tmp_path / "run"

@@ -32,7 +32,15 @@ from ..reference.periodic import wrap_into_box
 from ..reference.table import largest_displacement, table_pairs
 from ..reference.watch import first_fault
 from . import halo
-from .decomposition import Slabs, balanced_slabs, columns_of, cut_axis, working_counts
+from .decomposition import (
+    Slabs,
+    balanced_slabs,
+    columns_of,
+    cut_axis,
+    turned_axis,
+    working_counts,
+    working_extent,
+)
 from .transport import exchange_counts, send_rows
 
 #: The backend's own per-row arrays (beyond the particles' fields), in the order they travel.
@@ -169,9 +177,15 @@ class RankBackend(ParallelBackend):
         return columns_of(self.particles.x, self.grid, self.axis)
 
     def _migrate(self) -> None:
-        """Cuts from the counts over every rank; rows whose column is now another rank's go
-        there with all they carry (a particle outside the grid, or lost, stays)."""
+        """The axis and the cuts from the extent and counts over every rank; rows whose
+        column is now another rank's go there with all they carry (a particle outside the
+        grid, or lost, stays)."""
         pt, me = self.particles, self.comm.rank
+        lo, hi = working_extent(pt.x, pt.kind)
+        bounds = np.concatenate((-lo, hi))  # one maximum gives both
+        self.comm.Allreduce(bounds.copy(), bounds, op=_max())
+        lo, hi = -bounds[:len(lo)], bounds[len(lo):]
+        self.axis = turned_axis(lo, hi, self.axis)
         column = self._columns()
         counts = working_counts(column, pt.kind, self.grid.shape[self.axis])
         self.comm.Allreduce(counts.copy(), counts, op=_sum())
@@ -257,8 +271,9 @@ class RankBackend(ParallelBackend):
         n = self.n_owned
         dt_f, dt_cv = fluid_time_step(self.acc[:n], self.visc_max[:n],
                                       self.particles.kind[:n], self.phys)
-        dt_f = self.comm.allreduce(dt_f, op=_min())
-        dt_cv = self.comm.allreduce(dt_cv, op=_min())
+        steps = np.array([dt_f, dt_cv])
+        self.comm.Allreduce(steps.copy(), steps, op=_min())
+        dt_f, dt_cv = float(steps[0]), float(steps[1])
         return time_step(dt_f, dt_cv, np.inf, self.phys)
 
     def check(self) -> tuple[int, int]:

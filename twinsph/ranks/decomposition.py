@@ -5,7 +5,9 @@ the cut axis, so that a rank's cells are the serial run's cells and the stencil 
 reaches a known number of columns (`Grid.reach`) into the neighbouring slabs. The cuts are
 placed where the running count of working particles (fluid and body: the ones the pair
 stages do work for) crosses k/R of the total, k = 1..R-1, from the counts per column summed
-over every rank; they are chosen again at every table rebuild, so that they follow the flow.
+over every rank. At every table rebuild they are chosen again, so that they follow the flow,
+and so is the axis: the first slabs cut the domain's longest axis, later ones the longest
+axis of the working particles' extent (`turned_axis`).
 """
 
 from __future__ import annotations
@@ -57,9 +59,33 @@ class Slabs:
                 "cuts_chosen": "at every table rebuild, balancing fluid and body particles"}
 
 
+#: How much longer another axis of the working particles' extent must be before the cuts
+#: turn to it (so that two near-equal extents do not swap the slabs at every rebuild).
+TURN_RATIO = 1.25
+
+
 def cut_axis(grid: Grid) -> int:
-    """The longest axis of the domain (the first of equals)."""
+    """The longest axis of the domain (the first of equals): the first slabs' axis."""
     return int(np.argmax(grid.box_length))
+
+
+def working_extent(x: np.ndarray, kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo (d,), hi (d,)) of the fluid and body particles' positions x (N, d) here; +inf
+    and -inf where there are none (so that a minimum and a maximum over ranks ignore it)."""
+    working = ((kind == FLUID) | (kind == BODY)) & np.isfinite(x).all(axis=1)
+    if not working.any():
+        return np.full(x.shape[1], np.inf), np.full(x.shape[1], -np.inf)
+    return x[working].min(axis=0), x[working].max(axis=0)
+
+
+def turned_axis(lo: np.ndarray, hi: np.ndarray, axis: int) -> int:
+    """The axis to cut across: the longest of the working particles' extent hi - lo (over
+    every rank), where it is TURN_RATIO times the current axis's, else the current one. A
+    dam break's column is cut across its height, the wave after the collapse along the
+    floor."""
+    extent = np.where(hi >= lo, hi - lo, 0.0)
+    longest = int(np.argmax(extent))
+    return longest if extent[longest] > TURN_RATIO * extent[axis] else axis
 
 
 def columns_of(x: np.ndarray, grid: Grid, axis: int) -> np.ndarray:
