@@ -146,7 +146,8 @@ class RankBackend(ParallelBackend):
 
     def rebuild_table(self) -> None:
         """New cuts, migration, a new halo, then the lists of every local row."""
-        self._take_rows(np.arange(self.n_owned))  # the old halo goes
+        for holder, attribute in self._row_arrays().values():  # the old halo goes
+            setattr(holder, attribute, getattr(holder, attribute)[:self.n_owned])
         pt = self.particles
         if self.grid.periodic.any():
             wrap_into_box(pt.x, self.grid.periodic, self.grid.lo, self.grid.box_length)
@@ -196,6 +197,8 @@ class RankBackend(ParallelBackend):
         names = [name for name in self._row_arrays() if name not in ("cell_of", "next_in_cell")]
         received, counts = self._send(names, rows_to)
         self.migrated += self.comm.allreduce(int(counts.sum()))
+        if len(rows_to[me]) == self.n_owned and counts.sum() == 0:
+            return  # none left, none came: the rows stay as they are
         self._take_rows(rows_to[me])
         self._append_rows(received, int(counts.sum()))
         self.n_owned = self.particles.n
@@ -257,6 +260,13 @@ class RankBackend(ParallelBackend):
         if phase == FORCES_ONLY:
             return -1
         self.halo_fresh = False
+        n = self.n_owned
+        if len(self.even_blocks) == 2:  # one block: the reference's loop over the own rows
+            own = [array[:n] if array.shape[0] == self.particles.n else array
+                   for array in motion]
+            return loops.advect_all(phase, dt, damping, max_move, type(motion)(*own),
+                                    type(start)(*(array[:n] for array in start)), rank[:n],
+                                    phys)
         far = min(self.run_blocks(loops.advect_block, self.even_blocks, phase, dt, damping,
                                   max_move, motion, start, rank, phys))
         return int(far) if far != NONE_FAR else -1

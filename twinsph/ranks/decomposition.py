@@ -72,10 +72,9 @@ def cut_axis(grid: Grid) -> int:
 def working_extent(x: np.ndarray, kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(lo (d,), hi (d,)) of the fluid and body particles' positions x (N, d) here; +inf
     and -inf where there are none (so that a minimum and a maximum over ranks ignore it)."""
-    working = ((kind == FLUID) | (kind == BODY)) & np.isfinite(x).all(axis=1)
-    if not working.any():
-        return np.full(x.shape[1], np.inf), np.full(x.shape[1], -np.inf)
-    return x[working].min(axis=0), x[working].max(axis=0)
+    working = (((kind == FLUID) | (kind == BODY)) & np.isfinite(x).all(axis=1))[:, None]
+    return (np.min(x, axis=0, where=working, initial=np.inf),
+            np.max(x, axis=0, where=working, initial=-np.inf))
 
 
 def turned_axis(lo: np.ndarray, hi: np.ndarray, axis: int) -> int:
