@@ -3,7 +3,9 @@
 The decomposed runs are started with `mpiexec -n R` (the `mpi` extra: mpi4py and the mpich
 wheel, whose mpiexec sits beside the Python) on tests/ranks_run.py, and compared with the
 same steps on one process here. Without mpi4py or mpiexec these tests are skipped, saying
-which is missing.
+which is missing. The README's test command runs the 200-step dam break on 2 ranks and the
+fault tests (about 20 s); the slow part of CI the rest: migration and a periodic cut, every
+integrator and wall model on 2 and 4 ranks, the turn of the cuts, the command line.
 """
 
 from __future__ import annotations
@@ -101,6 +103,7 @@ def test_every_integrator_and_wall_model_runs_200_steps_on_several_ranks_as_on_o
     _assert_same_run(one, _ranks(tmp_path, ranks, "dam-break", 200, **values), ranks)
 
 
+@pytest.mark.slow
 @needs_mpi
 def test_particles_migrate_across_the_cuts_and_round_a_periodic_axis_as_on_one_rank(tmp_path):
     # the Taylor-Green vortices carry particles across the cut at x = 0.5 and across the
@@ -122,6 +125,7 @@ def test_the_cuts_turn_from_the_column_to_the_wave_as_the_dam_breaks(tmp_path):
     assert many["decomposition"]["axis"] == 0, many["decomposition"]
 
 
+@pytest.mark.slow
 @needs_mpi
 def test_the_command_line_under_two_ranks_writes_one_record_with_the_decomposition(tmp_path):
     out = tmp_path / "run"
