@@ -4,8 +4,8 @@ The decomposed runs are started with `mpiexec -n R` (the `mpi` extra: mpi4py and
 wheel, whose mpiexec sits beside the Python) on tests/ranks_run.py, and compared with the
 same steps on one process here. Without mpi4py or mpiexec these tests are skipped, saying
 which is missing. The README's test command runs the 200-step dam break on 2 ranks and the
-fault tests (about 20 s); the slow part of CI the rest: migration and a periodic cut, every
-integrator and wall model on 2 and 4 ranks, the turn of the cuts, the command line.
+fault tests (about 10 s); the slow part of CI the rest: migration and a periodic cut, every
+integrator and wall model on 2 and 4 ranks, bodies, the turn of the cuts, the command line.
 """
 
 from __future__ import annotations
@@ -186,12 +186,16 @@ def test_an_exception_on_one_rank_stops_every_rank_naming_it(tmp_path):
     assert "rank 1 of 2 failed (RuntimeError: injected failure)" in done.stderr
 
 
+@pytest.mark.slow
 @needs_mpi
-def test_bodies_are_refused_under_several_ranks_with_the_reason(tmp_path):
-    done = _mpiexec_run(2, ["-m", "twinsph", "run", "dam-break-body", "--t-end", "0.01",
-                            "--out", str(tmp_path / "run"), "--no-progress"], timeout=300)
-    assert done.returncode != 0
-    assert "bodies is not supported under 2 MPI ranks" in done.stderr
+@pytest.mark.parametrize("ranks", [2, 4])
+@pytest.mark.parametrize("case", ["water-entry", "dam-break-body"])
+def test_a_body_moves_on_several_ranks_as_on_one(tmp_path, case, ranks):
+    one = _one_process(case, 200)
+    many = _ranks(tmp_path, ranks, case, 200)
+    _assert_same_run(one, many, ranks)
+    if case == "water-entry":  # the cylinder lies across a cut: its sums span the ranks
+        assert sum(1 for n in many["decomposition"]["body_particles"] if n) > 1
 
 
 def test_slabs_balance_the_working_particles_to_a_column():

@@ -15,7 +15,9 @@ step is the minimum over the ranks (exact), and so are the table-skin decisions 
 displacement). Global read-outs (the state, the rates, the faults, the front) are
 collectives: every rank runs the same driver and calls them at the same steps.
 
-Not here yet: bodies (their force and torque sums over ranks), checkpoints, the GPU.
+Bodies: every rank holds every body's state and moves it the same way, from force and
+torque sums over the body particles of all ranks in global index order (`move_body`).
+Not here yet: checkpoints, the GPU.
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ from ..cpu import loops
 from ..cpu.backend import _BODY_PARTICLE_FIELDS, _PARTICLE_FIELDS, ParallelBackend, balanced_blocks
 from ..faults import NO_FAULT
 from ..grid import keeps_table, rebuilds_early
-from ..particles import LOST
-from ..reference.advect import FORCES_ONLY, NONE_FAR, fluid_time_step, time_step
+from ..particles import BODY, LOST
+from ..reference.advect import FORCES_ONLY, NONE_FAR, PHASES, fluid_time_step, time_step
+from ..reference.body import BodyFrames, BodyParticles, body_time_step, move_body
 from ..reference.periodic import wrap_into_box
 from ..reference.table import largest_displacement, table_pairs
 from ..reference.watch import first_fault
@@ -54,10 +57,6 @@ class RankBackend(ParallelBackend):
 
     def __init__(self, particles, bodies, params, plan, domain, precision=None,
                  comm=None, name: str = "parallel", threads: int | None = None) -> None:
-        if bodies.n > 0:
-            raise ValueError(f"a scene with {bodies.n} bodies is not supported under "
-                             f"{comm.size} MPI ranks yet: the body force and torque sums "
-                             "over ranks are not written (issue 26); run it on one process")
         super().__init__(particles, bodies, params, plan, domain, precision, threads=threads)
         self.name = name
         self.comm = comm
@@ -224,8 +223,9 @@ class RankBackend(ParallelBackend):
         """The halo rows brought up to their owners' state, if a stage changed it."""
         if self.halo_fresh:
             return
-        pt = self.particles
-        fields = {"x": pt.x, "v": pt.v, "rho": pt.rho, "p": pt.p, "rho_start": self.rho_start}
+        rows = self._row_arrays()
+        names = halo.REFRESHED + (halo.TURNING if self.plan.has_bodies else ())
+        fields = {name: getattr(*rows[name]) for name in names}
         halo.refresh(self.comm, fields, self.n_owned, self.halo_sent, self.halo_counts)
         self.halo_fresh = True
 
@@ -271,20 +271,51 @@ class RankBackend(ParallelBackend):
                                   max_move, motion, start, rank, phys))
         return int(far) if far != NONE_FAR else -1
 
+    def move_body(self, phase: str, dt: float) -> None:
+        """Every rank moves every body the same way: the body particles of all ranks are
+        gathered in global index order, so that the force and torque sums run in the
+        serial order (reference/body.py body_force_torque), then each rank keeps its own
+        body particles' new places and frames."""
+        n, pt, bd = self.n_owned, self.particles, self.bodies
+        mine = np.flatnonzero(pt.kind[:n] == BODY)
+        fields = {"x": pt.x, "v": pt.v, "m": pt.m, "acc": self.acc,
+                  "contact_acc": self.contact_acc, "kind": pt.kind, "body_id": pt.body_id,
+                  "normal": pt.normal, "tangent1": pt.tangent1, "tangent2": pt.tangent2,
+                  "offset": bd.offset, "offset_normal": bd.offset_normal,
+                  "offset_tangent1": bd.offset_tangent1, "offset_tangent2": bd.offset_tangent2}
+        pieces = self.comm.allgather((self.rank[mine], {k: a[mine] for k, a in fields.items()}))
+        order = np.argsort(np.concatenate([index for index, _ in pieces]), kind="stable")
+        every = {k: np.concatenate([rows[k] for _, rows in pieces])[order] for k in fields}
+        particles = BodyParticles(*(every[k] for k in BodyParticles._fields))
+        frames = BodyFrames(every["offset"], every["offset_normal"], every["offset_tangent1"],
+                            every["offset_tangent2"])
+        move_body(PHASES[phase], dt, particles, self.body_motion(), frames, self.body_loads(),
+                  self.phys.gravity, self.body_start)
+        first = sum(len(index) for index, _ in pieces[:self.comm.rank])
+        where = np.argsort(order)[first:first + len(mine)]  # my rows among the sorted
+        for name in ("x", "v", "normal", "tangent1", "tangent2"):
+            fields[name][mine] = every[name][where]
+        self.halo_fresh = False
+
     def find_surface(self) -> np.ndarray:
         self.refresh_halo()
         return super().find_surface()
 
     # ------------------------------------------------------------------ the driver's view
     def time_step(self) -> float:
-        """The serial dt: the largest acceleration and viscous speed over every rank."""
+        """The serial dt: the largest acceleration and viscous speed over every rank; the
+        bodies' limit from their loads, the same on every rank."""
         n = self.n_owned
         dt_f, dt_cv = fluid_time_step(self.acc[:n], self.visc_max[:n],
                                       self.particles.kind[:n], self.phys)
         steps = np.array([dt_f, dt_cv])
         self.comm.Allreduce(steps.copy(), steps, op=_min())
         dt_f, dt_cv = float(steps[0]), float(steps[1])
-        return time_step(dt_f, dt_cv, np.inf, self.phys)
+        dt_body = np.inf
+        if self.plan.has_bodies:
+            dt_body = body_time_step(self.body_motion(), self.body_loads(), self.phys.gravity,
+                                     self.bodies.radius, self.phys.h)
+        return time_step(dt_f, dt_cv, dt_body, self.phys)
 
     def check(self) -> tuple[int, int]:
         """The serial rule over every rank: the fault of the lowest particle index, then the
@@ -332,7 +363,10 @@ class RankBackend(ParallelBackend):
         halos = np.array(self.comm.allgather(self.particles.n - self.n_owned))
         record = self.slabs.as_dict(owned, halos, float(self.grid.cell_size[self.axis]),
                                     float(self.grid.lo[self.axis]))
-        return record | {"migrated_particles": self.migrated, "table_builds": self.table_builds}
+        bodies = self.comm.allgather(int(np.count_nonzero(self.particles.kind[:self.n_owned]
+                                                          == BODY)))
+        return record | {"body_particles": bodies, "migrated_particles": self.migrated,
+                         "table_builds": self.table_builds}
 
     def restart_state(self) -> dict[str, np.ndarray]:
         raise ValueError(f"checkpoints are not written under {self.comm.size} MPI ranks yet "

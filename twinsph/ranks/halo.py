@@ -7,7 +7,8 @@ columns of r's slab. The halo of r is therefore every particle listed in those c
 particle within the support plus the skin of the cut at the build. It is chosen at every
 table rebuild (`rows_to`), and between rebuilds its rows are refreshed, before every pair
 pass that reads them, by sending the same rows again (`refresh`): positions, velocities,
-densities, pressures and the previous step's density, in the same order.
+densities, pressures and the previous step's density (and the surface frames of bodies),
+in the same order.
 """
 
 from __future__ import annotations
@@ -18,8 +19,11 @@ from .decomposition import Slabs
 from .transport import send_rows
 
 #: What a refresh sends: the fields of a neighbour b that the pair sums read and the
-#: integrator changes (reference/arrays.py PairState; m, kind and the surface frames stay).
+#: integrator changes (reference/arrays.py PairState; m and kind stay, and so do the surface
+#: frames but for a body's)
 REFRESHED = ("x", "v", "rho", "p", "rho_start")
+#: ... and, in a scene with bodies, the surface frames, which turn with a body.
+TURNING = ("normal", "tangent1", "tangent2")
 
 
 def rows_to(slabs: Slabs, column: np.ndarray, listed: np.ndarray, reach: int,
@@ -35,8 +39,9 @@ def rows_to(slabs: Slabs, column: np.ndarray, listed: np.ndarray, reach: int,
 def refresh(comm, fields: dict[str, np.ndarray], n_owned: int, sent: list[np.ndarray],
             received_counts: np.ndarray) -> None:
     """Write the owners' current values over the halo rows n_owned.. of each of `fields`
-    (name: (N, ...) array), sending this rank's rows `sent` to each rank as at the build."""
-    names = REFRESHED
+    (name: (N, ...) array: REFRESHED, and TURNING where there are bodies), sending
+    this rank's rows `sent` to each rank as at the build."""
+    names = tuple(fields)
     incoming = send_rows(comm, [fields[name] for name in names], sent, received_counts)
     for name, values in zip(names, incoming, strict=True):
         fields[name][n_owned:] = values
