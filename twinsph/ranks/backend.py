@@ -372,6 +372,10 @@ class RankBackend(ParallelBackend):
         raise ValueError(f"checkpoints are not written under {self.comm.size} MPI ranks yet "
                          "(issue 26): run without --checkpoint-interval")
 
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        raise ValueError(f"a restart under {self.comm.size} MPI ranks is not supported yet "
+                         "(issue 26): restart the checkpoint on one process")
+
 
 def _max():
     from mpi4py import MPI
