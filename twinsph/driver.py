@@ -499,7 +499,8 @@ def simulate(
     if writer is not None:
         writer.started(sim, wall_start)
     try:
-        sim.run(t_end, recorder=recorder, progress=progress, max_steps=max_steps)
+        sim.run(t_end, recorder=recorder, progress=progress and world_rank() == 0,
+                max_steps=max_steps)
     except (SimulationFault, KeyboardInterrupt) as stop:
         # a second Ctrl-C stops mid-step: the last checkpoint written stays the last one
         if (writer is not None and isinstance(stop, KeyboardInterrupt)
