@@ -66,7 +66,6 @@ class RankBackend(ParallelBackend):
         kind = self.particles.kind
         column = columns_of(self.particles.x, self.grid, self.axis)
         self.slabs = self._slabs_of(working_counts(column, kind, self.grid.shape[self.axis]))
-        self.n_owned = self.particles.n
         self._take_rows(np.flatnonzero(self.slabs.owner_of(column) == comm.rank))
         self.n_owned = self.particles.n
         self.halo_sent = [np.empty(0, np.int64)] * comm.size
