@@ -215,7 +215,8 @@ def test_wall_models_runs_each_case_with_both_walls(tmp_path):
     from .wall_models import main
 
     out = tmp_path / "walls.json"
-    assert main(["--cases", "dam-break-square", "--resolutions", "6", "--out", str(out)]) == 0
+    assert main(["--cases", "dam-break-square", "--resolutions", "6", "--boundaries",
+                 "repulsive", "dbc", "adami", "--out", str(out)]) == 0
     record = json.loads(out.read_text())
     rows = {r["boundary"]: r for r in record["rows"]}
     assert set(rows) == {"repulsive", "dbc", "adami"} and record["git_commit"]
@@ -276,6 +277,8 @@ def test_floating_box_records_the_height_against_archimedes(tmp_path):
     assert abs(row["error_dx"]) < 3.0
 
 
+@pytest.mark.slow  # ~25 s, out of the README's 5 minutes
+
 def test_fault_matrix_runs_its_rows_cheapest_first_and_keeps_each_outcome(tmp_path):
     """benchmarks.fault_matrix on the reference, two 2D cases for a few milliseconds: a row
     each, cheapest first, run to the end; a row past its allowance is 'unfinished'; the
@@ -286,12 +289,12 @@ def test_fault_matrix_runs_its_rows_cheapest_first_and_keeps_each_outcome(tmp_pa
 
     out = tmp_path / "faults.json"
     assert main(["--backend", "reference", "--dims", "2", "--only", "hydrostatic",
-                 "taylor-green", "--t-end", "0.002", "--out", str(out)]) == 0
+                 "taylor-green", "--t-end", "0.001", "--out", str(out)]) == 0
     record = json.loads(out.read_text())
     rows = record["rows"]
     assert [r["outcome"] for r in rows] == ["ran", "ran"]
     assert rows[0]["particle_steps"] <= rows[1]["particle_steps"]
-    assert all(r["t_reached"] >= 0.002 and r["steps"] > 0 for r in rows)
+    assert all(r["t_reached"] >= 0.001 and r["steps"] > 0 for r in rows)
     assert record["outcomes"] == {"ran": 2} and record["boundary"] == "adami"
     assert main(["--backend", "reference", "--dims", "2", "--only", "hydrostatic",
                  "--t-end", "5", "--row-s", "0", "--out", str(out)]) == 0

@@ -19,6 +19,7 @@ def _tank(dx=0.05, **params):
                      **params)
 
 
+@pytest.mark.slow  # a 28 s run: with the slow tests, out of the README's 5 minutes
 def test_the_floor_s_pressure_continues_the_water_s_hydrostatic_pressure():
     """At the start, with the water at rest in hydrostatic balance, a floor particle's
     extrapolated pressure is rho0 g (H - y) at its own depth, below the water (eq. 27 of
