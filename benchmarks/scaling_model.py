@@ -28,11 +28,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 
 import numpy as np
 
 from twinsph.geometry import build_particles, default_domain
+from twinsph.gpu.layout import FRAME, GATHERED, particle_fields
 from twinsph.grid import make_grid
 from twinsph.particles import BODY, FLUID, LOST, WALL
 from twinsph.ranks import halo
@@ -45,7 +45,6 @@ from twinsph.ranks.decomposition import (
     working_counts,
     working_extent,
 )
-from twinsph.gpu.layout import FRAME, GATHERED, particle_fields
 
 from .record import RESULTS, run_record, write_record
 from .scenes import dam_break
@@ -382,7 +381,8 @@ def main(argv=None) -> None:
         "bytes_per_halo_row": {
             "refresh": {"float32": refresh_bytes(4), "float64": refresh_bytes(8),
                         "fields": list(halo.REFRESHED)},
-            "build": {p: dict(zip(("gathered", "wall_frame"), build_bytes(t, "verlet")))
+            "build": {p: dict(zip(("gathered", "wall_frame"), build_bytes(t, "verlet"),
+                                  strict=True))
                       for p, t in (("float32", np.float32), ("float64", np.float64))},
             "source": "twinsph/ranks/halo.py REFRESHED; gpu/layout.py particle_fields"},
         "assumed": {

@@ -298,3 +298,39 @@ def test_fault_matrix_runs_its_rows_cheapest_first_and_keeps_each_outcome(tmp_pa
     assert json.loads(out.read_text())["rows"][0]["outcome"] == "unfinished"
     gpu_2d = [r for r in matrix("gpu", (2,))]
     assert len(gpu_2d) == 6 * 3 * 2 and {r.refine for r in gpu_2d} == {1.0, 2.0, 4.0}
+
+
+def test_scaling_model_halo_counts_equal_a_brute_force_count_from_positions():
+    """The halo the model counts (halo.rows_to, as the ranks call it) is every other rank's
+    particle within the stencil's reach (reach x cell) of a slab's faces, and holds every
+    neighbour (r < 2h, brute force) that a rank's own particles have across a cut."""
+    from .scaling_model import first_slabs, halo_matrix, listed_in_grid, scene_positions
+
+    x, kind, grid, params = scene_positions(2e3)
+    listed = listed_in_grid(x, kind, grid)
+    pairs = brute_force_pairs(x, kind != LOST, grid.periodic, grid.box_length, params.support)
+    for ranks in (2, 4):
+        slabs, column = first_slabs(x, kind, grid, ranks)
+        owner = slabs.owner_of(column)
+        counted = halo_matrix(slabs, column, listed, grid.reach).sum(axis=1)
+        axis, cell, lo = slabs.axis, grid.cell_size[slabs.axis], grid.lo[slabs.axis]
+        for r in range(ranks):
+            near_lo = lo + (slabs.bounds[r] - grid.reach) * cell
+            near_hi = lo + (slabs.bounds[r + 1] + grid.reach) * cell
+            within = (x[:, axis] >= near_lo) & (x[:, axis] < near_hi) & listed & (owner != r)
+            assert counted[r] == np.count_nonzero(within)
+            crossing = pairs[(owner[pairs[:, 0]] == r) & (owner[pairs[:, 1]] != r)]
+            assert within[crossing[:, 1]].all()
+            assert counted[r] > 0
+
+
+def test_scaling_model_strong_efficiency_falls_with_the_card_count():
+    """At a fixed particle count more cards give each card less work beside the same halo
+    and latencies: the predicted efficiency falls from 2 to 4 to 8 cards."""
+    from .scaling_model import fit_halo, measure, predict, single_card
+
+    fit = fit_halo([measure(size) for size in (2e3, 8e3)])
+    for link in ("nvlink", "pcie-host-staged"):
+        rows = predict(fit, single_card(), "verlet", link, balance="even")["strong"]["1e+08"]
+        eff = [rows["rows"][str(r)]["efficiency"]["no_overlap"] for r in (2, 4, 8)]
+        assert 1.0 > eff[0] > eff[1] > eff[2] > 0.5
