@@ -23,9 +23,14 @@ def _assert_same_state(a: twinsph.Simulation, b: twinsph.Simulation) -> None:
     assert (a.t, a.dt, a.steps) == (b.t, b.dt, b.steps)
 
 
-@pytest.mark.parametrize("integrator", ["verlet", "predictor-corrector"])
-def test_restart_mid_run_with_a_moving_body_ends_bit_identical(tmp_path, integrator):
-    scene = cases.get("water-entry", dim=2, dx=0.11 / 6, integrator=integrator)
+@pytest.mark.parametrize("integrator,walls", [
+    ("verlet", {}), ("predictor-corrector", {}),
+    # walls and a ball that carry pressure: the ball's extrapolated pressure needs its last
+    # acceleration, rebuilt from the loads the checkpoint keeps
+    ("verlet", {"boundary": "adami"}),
+    ("predictor-corrector", {"boundary": "adami", "wall_slip": "no-slip"})])
+def test_restart_mid_run_with_a_moving_body_ends_bit_identical(tmp_path, integrator, walls):
+    scene = cases.get("water-entry", dim=2, dx=0.11 / 6, integrator=integrator, **walls)
     whole = twinsph.Simulation(scene, backend="reference")
     whole.run(1.0, progress=False, max_steps=120)
 
