@@ -15,9 +15,9 @@ least (past the impact on the wall or the body), the others to their suggested e
 Each row is an outcome: 'ran' (to its end), 'fault' (`twinsph.SimulationFault`: the step,
 time and particle), 'refused' (the scene or backend refused the settings before any work),
 'unfinished' (its wall-time allowance ran out first: the time it reached is kept) or 'not
-run' (the call's budget ran out before it). Rows run cheapest first (particles x steps, `Simulation.estimate`),
-so a budget cut leaves out the costliest; the record is rewritten after every row, so a
-call cut short keeps what it finished.
+run' (the call's budget ran out before it). Rows run cheapest first (particles x steps, from
+`Simulation.estimate`), so a budget cut leaves out the costliest; the record is rewritten
+after every row, so a call cut short keeps what it finished.
 """
 
 from __future__ import annotations
@@ -152,7 +152,8 @@ def main(argv=None) -> int:
                         help="wall seconds for the whole call; rows not begun are 'not run'")
     parser.add_argument("--row-s", type=float, default=120.0,
                         help="wall seconds a row may take before it is left 'unfinished'")
-    parser.add_argument("--t-end", type=float, help="every row to this time instead (a quick check)")
+    parser.add_argument("--t-end", type=float,
+                        help="every row to this time instead (a quick check)")
     parser.add_argument("--dry-run", action="store_true", help="print the rows and estimates")
     parser.add_argument("--out", default="fault_matrix.json")
     args = parser.parse_args(argv)
@@ -166,7 +167,8 @@ def main(argv=None) -> int:
         try:  # particles and steps from the shapes alone, on any machine
             estimate = twinsph.Simulation.estimate(scene_of(row, args.boundary), row.t_end,
                                                    backend="reference")
-            row.particles, row.particle_steps = estimate.particles, estimate.particles * estimate.steps
+            row.particles = estimate.particles
+            row.particle_steps = estimate.particles * estimate.steps
         except (ValueError, TypeError) as error:
             row.outcome, row.detail = "refused", str(error)
     rows.sort(key=lambda r: r.particle_steps)

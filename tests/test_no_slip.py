@@ -12,7 +12,7 @@ import pytest
 import twinsph
 from twinsph import cases
 from twinsph.kernels import kernel_norm, kernel_w
-from twinsph.particles import BODY, FLUID, WALL
+from twinsph.particles import BODY, FLUID
 from twinsph.scene import Scene
 
 DX = 0.02
