@@ -80,6 +80,7 @@ def test_the_fluid_starts_half_a_spacing_off_the_body_and_the_counts_are_exact(s
                       "wall": int((particles.kind == WALL).sum()), "body": int(body.sum())}
 
 
+@pytest.mark.slow  # ~16 s: with the slow tests, out of the README's 5 minutes
 def test_the_pair_forces_between_fluid_and_body_cancel():
     """Without gravity or walls, the fluid's pressure and viscous forces on the body
     particles are minus the body's on the fluid, pair by pair: the total momentum rate is

@@ -78,6 +78,7 @@ def _assert_same_run(one: dict, many: dict, ranks: int) -> None:
 
 
 @needs_mpi
+@pytest.mark.slow  # ~30 s from an empty cache (each rank compiles): with the slow tests
 def test_two_ranks_run_200_steps_of_the_dam_break_as_one_rank(tmp_path):
     values = {"integrator": "verlet-dualsphysics"}
     one = _one_process("dam-break", 200, **values)

@@ -213,6 +213,7 @@ def test_sweep_recommends_the_lowest_error_within_the_wall_time_allowance():
     assert rec["setting"] == "cheap" and rec["overrides"] == {"cfl": 0.4}
 
 
+@pytest.mark.slow  # ~17 s: with the slow tests, out of the README's 5 minutes
 def test_sweep_command_writes_table_and_pareto_figure(tmp_path):
     from benchmarks import sweep
 
