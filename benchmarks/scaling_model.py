@@ -1,4 +1,4 @@
-"""A scaling model for one slab a card (issue 26): halos measured, link and compute assumed.
+"""A scaling model for one slab a card: halos measured, link and compute assumed.
 
     python -m benchmarks.scaling_model [--sizes 1e5 1e6 4e6] [--out DIR_OR_FILE]
 

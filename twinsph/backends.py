@@ -84,7 +84,7 @@ def _rank_backend(name, particles, bodies, params, plan, domain, precision):
     comm = communicator()
     if name == "gpu":
         raise ValueError(f"backend='gpu' under {comm.size} MPI ranks is not supported yet "
-                         "(issue 26): use --backend parallel or reference")
+                         "(docs/steps/12-ranks.md): use --backend parallel or reference")
     threads = 1 if name == "reference" else max(1, numba.get_num_threads() // comm.size)
     return RankBackend(particles, bodies, params, plan, domain, precision, comm=comm,
                        name=name, threads=threads)

@@ -1,4 +1,4 @@
-"""Domain decomposition over MPI: one slab of the domain per rank (issue 26).
+"""Domain decomposition over MPI: one slab of the domain per rank (docs/steps/12-ranks.md).
 
 Run any scene on several processes with `mpiexec -n R twinsph run CASE --backend parallel`
 (or `reference`); under one process nothing here is imported. The modules, one idea each:

@@ -369,11 +369,11 @@ class RankBackend(ParallelBackend):
 
     def restart_state(self) -> dict[str, np.ndarray]:
         raise ValueError(f"checkpoints are not written under {self.comm.size} MPI ranks yet "
-                         "(issue 26): run without --checkpoint-interval")
+                         "(docs/steps/12-ranks.md): run without --checkpoint-interval")
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         raise ValueError(f"a restart under {self.comm.size} MPI ranks is not supported yet "
-                         "(issue 26): restart the checkpoint on one process")
+                         "(docs/steps/12-ranks.md): restart the checkpoint on one process")
 
 
 def _max():

@@ -23,7 +23,7 @@ class RankWriter(RunWriter):
         self.comm = sim.backend.comm
         if kwargs.get("checkpoint_interval") is not None:
             raise ValueError(f"checkpoint_interval={kwargs['checkpoint_interval']!r} is not "
-                             f"valid under {self.comm.size} MPI ranks yet (issue 26): run "
+                             f"valid under {self.comm.size} MPI ranks yet: run "
                              "without checkpoints")
         super().__init__(out, sim, *args, **kwargs)
 
