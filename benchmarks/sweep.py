@@ -11,7 +11,9 @@ middle one) one option changed at a time: kernel (cubic spline, h/dx 1.3), h/dx 
 hydrostatic-free form (delta_method 'fourtakas', Fourtakas et al. 2019), density by
 summation, the predictor-corrector and the one-pass 'verlet-dualsphysics' integrators (the
 latter only where the scene can run it: no bodies), CFL 0.1 and 0.4, dynamic boundary
-particles (boundary 'dbc': scenes with tank walls and no bodies). Each run gives (wall
+particles (boundary 'dbc': scenes with tank walls and no bodies) and the poster's repulsive
+walls (boundary 'repulsive'), measured beside the default but never recommended: the walls
+are chosen for robustness, not by this sweep's allowance. Each run gives (wall
 time, the case's main error); a run that stops on a fault is kept with its message and no
 error. Writes benchmarks/results/sweep-<case>-<backend>.{md,json} and docs/figures/pareto-<case>.png
 (error against wall time on log axes, the Pareto front joined), and states the recommended
@@ -55,8 +57,13 @@ OPTIONS = {
     "integrator": [("predictor-corrector", {"integrator": "predictor-corrector"}),
                    ("verlet-dualsphysics", {"integrator": "verlet-dualsphysics"})],
     "cfl": [("CFL 0.1", {"cfl": 0.1}), ("CFL 0.4", {"cfl": 0.4})],
-    "boundary": [("dynamic boundary particles", {"boundary": "dbc"})],
+    "boundary": [("dynamic boundary particles", {"boundary": "dbc"}),
+                 ("the poster's repulsive walls", {"boundary": "repulsive"})],
 }
+#: Options the sweep measures but does not recommend: the walls' model is chosen for
+#: robustness (every shipped case runs through its impacts with the walls that carry pressure;
+#: docs/decisions.md, "The default boundary"), which overrides the sweep's cost allowance.
+NOT_RECOMMENDED = frozenset({"boundary"})
 WALL_ALLOWANCE = 1.5  # a recommended variant may cost this much more than the default
 
 
@@ -101,7 +108,7 @@ def recommend(vcase, points, base: int, precision: str) -> dict:
         return {"setting": "case default", "why": "the default run at the base resolution "
                 "has no error to compare with"}
     candidates = [p for p in points if p["resolution"] == base and p["precision"] == precision
-                  and math.isfinite(p["error"])
+                  and p.get("group") not in NOT_RECOMMENDED and math.isfinite(p["error"])
                   and p["wall_time"] <= WALL_ALLOWANCE * default["wall_time"]]
     best = min(candidates, key=lambda p: p["error"])
     if best is default or not best["overrides"]:

@@ -23,7 +23,8 @@ from benchmarks import validation_cases
 from benchmarks.record import run_record, write_record
 from benchmarks.runner import run_validation
 
-WALL_MODELS = {"repulsive": {}, "dbc": {"boundary": "dbc"}, "adami": {"boundary": "adami"},
+WALL_MODELS = {"repulsive": {"boundary": "repulsive"}, "dbc": {"boundary": "dbc"},
+               "adami": {"boundary": "adami"},
                # the generalised wall's two slip conditions, named whatever the default
                "adami-wall-velocity": {"boundary": "adami", "wall_slip": "wall-velocity"},
                "adami-no-slip": {"boundary": "adami", "wall_slip": "no-slip"}}

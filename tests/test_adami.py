@@ -65,11 +65,20 @@ def test_what_adami_walls_refuse(settings, message):
         _tank(**settings).resolve()
 
 
-def test_adami_needs_walls_or_bodies_to_build():
-    scene = cases.get("taylor-green", 2)
-    scene.set("boundary", "adami")
-    with pytest.raises(ValueError, match="no tank walls or bodies"):
-        scene.resolve()
+def test_a_scene_without_walls_or_bodies_runs_no_wall_stage_whatever_the_boundary():
+    """The default boundary applies to walls and bodies; a periodic box has neither, so it
+    builds no layers and its plan and first steps are those of any other model."""
+    runs = []
+    for boundary in ("adami", "repulsive"):
+        scene = cases.get("taylor-green", 2, dx=0.1, boundary=boundary)
+        assert scene.resolve().boundary == boundary
+        sim = twinsph.Simulation(scene, backend="reference")
+        plan = sim.plan.describe()
+        assert "extrapolated" not in plan and "wall" not in plan, plan
+        sim.run(1e9, progress=False, max_steps=5)
+        runs.append(sim.backend.state()[0])
+    for field in ("x", "v", "rho", "p"):
+        assert np.array_equal(getattr(runs[0], field), getattr(runs[1], field)), field
 
 
 @pytest.mark.slow

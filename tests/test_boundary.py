@@ -101,7 +101,7 @@ def _walls_from_box_faces(lo, hi, dx):
 
 
 def _walls_from_scene(lo, hi, dx):
-    scene = Scene(len(lo), dx, c0=C0).add_tank(lo, hi)
+    scene = Scene(len(lo), dx, c0=C0, boundary="repulsive").add_tank(lo, hi)
     particles, _ = build_particles(scene, scene.resolve())
     wall = particles.kind == WALL
     assert wall.all()

@@ -162,13 +162,18 @@ def test_dam_break_column_sits_in_the_tank_corner(dim):
     (tank,) = scene.tanks
     np.testing.assert_allclose(tank.lo, 0.0)
     assert tank.hi[:2] == pytest.approx((4 * A, 6 * A))
-    assert walls[:, 1].max() == pytest.approx(6 * A)  # the open top where it was asked for
+    # the open top where it was asked for: the walls' layers (boundary 'adami') sit on the
+    # fluid's lattice, their top row half a spacing below the tank's top
+    assert walls[:, 1].max() == pytest.approx(6 * A - 0.5 * dx)
     assert walls[:, 0].max() >= 4 * A
 
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_dam_break_body_rests_on_the_floor_with_contact_carrying_its_weight(dim):
-    scene = cases.get("dam-break-body", dim, **coarse("dam-break-body", dim))
+    """The repulsive walls (the poster's) hold the box where their law carries its weight;
+    the bodies that carry pressure rest on the contact springs (tests/test_adami_bodies.py)."""
+    scene = cases.get("dam-break-body", dim, **coarse("dam-break-body", dim),
+                      boundary="repulsive")
     params = scene.resolve()
     particles, bodies = particles_of(scene)
     floor = particles.x[particles.kind == WALL, 1].min()
@@ -187,8 +192,10 @@ def test_water_entry_ball_touches_the_surface_moving_at_the_entry_speed(dim):
     on_ball = particles.kind == BODY
     (ball,) = scene.bodies
     assert ball.center[1] - ball.size[0] == pytest.approx(depth, abs=1e-12)
-    # the circle has a particle at its lowest point; the sphere's Fibonacci lattice close by
-    assert depth - 1e-12 <= particles.x[on_ball, 1].min() < depth + 0.5 * dx
+    # the ball's outer layer lies half a spacing inside its surface (boundary 'adami'); the
+    # circle's ring has a particle at its lowest point, the sphere's Fibonacci shell close by
+    inset = 0.5 * dx
+    assert depth + inset - 1e-12 <= particles.x[on_ball, 1].min() < depth + inset + 0.5 * dx
     assert particles.x[particles.kind == FLUID, 1].max() < depth
     expected = np.zeros(dim)
     expected[1] = -speed
@@ -369,19 +376,42 @@ def test_dam_break_box_column_fills_the_far_end_lattice_by_lattice(dim):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_dam_break_box_stands_fixed_on_the_floor_where_the_benchmark_puts_it(dim):
+    """Its layers (boundary 'adami') fill the box from half a spacing inside its faces, on
+    the floor's lattice: the floor's top row half a spacing below the box's bottom face."""
     scene, particles, _ = box_case_particles(dim)
     (spec,) = scene.bodies
     assert spec.fixed
+    dx = scene.dx
+    lo, hi = np.asarray(BOX_LO[:dim]), np.asarray(BOX_HI[:dim])
+    counts = np.round((hi - lo) / dx)  # each axis's spacing (hi - lo) / count, ~dx
+    spacing = (hi - lo) / counts
     on_box = particles.x[particles.kind == BODY]
-    np.testing.assert_allclose(on_box.min(axis=0), BOX_LO[:dim], atol=1e-12)
-    np.testing.assert_allclose(on_box.max(axis=0), BOX_HI[:dim], atol=1e-12)
+    np.testing.assert_allclose(on_box.min(axis=0), lo + 0.5 * spacing, atol=1e-12)
+    np.testing.assert_allclose(on_box.max(axis=0), hi - 0.5 * spacing, atol=1e-12)
+    wall = particles.x[particles.kind == WALL]
+    under_box = np.all((wall[:, ::2] > lo[::2]) & (wall[:, ::2] < hi[::2]), axis=1)  # x, z
+    assert wall[under_box, 1].max() == pytest.approx(-0.5 * dx)
+    # 4 spacings across, within a support (3 dx) of a face everywhere: filled whole
+    assert len(on_box) == int(np.prod(counts))
+    # each box particle carries the water's mass of its lattice cell, as a wall particle
+    # (a fluid particle) carries rho0 dx^d
+    np.testing.assert_allclose(particles.m[particles.kind == BODY], 1000.0 * np.prod(spacing))
+    np.testing.assert_allclose(particles.m[particles.kind == WALL], 1000.0 * dx**dim)
+
+
+def test_dam_break_box_with_the_repulsive_walls_is_its_surface_on_the_faces():
+    scene = cases.get(BOX, 3, dx=BOX_COARSEST_DX, boundary="repulsive")
+    particles, _ = build_particles(scene, scene.resolve())
+    (spec,) = scene.bodies
+    on_box = particles.x[particles.kind == BODY]
+    np.testing.assert_allclose(on_box.min(axis=0), BOX_LO, atol=1e-12)
+    np.testing.assert_allclose(on_box.max(axis=0), BOX_HI, atol=1e-12)
     floor = particles.x[particles.kind == WALL, 1].min()
     assert floor == pytest.approx(-scene.dx)  # the floor's row, dx below the box's bottom
-    shape = "box" if dim == 3 else "rectangle"
-    assert len(on_box) == len(body_surface(shape, spec.size, scene.dx).x)
+    assert len(on_box) == len(body_surface("box", spec.size, scene.dx).x)
     # each box particle carries a wall particle's (a fluid particle's) mass rho0 dx^d
-    np.testing.assert_allclose(particles.m[particles.kind == BODY], 1000.0 * scene.dx**dim)
-    np.testing.assert_allclose(particles.m[particles.kind == WALL], 1000.0 * scene.dx**dim)
+    np.testing.assert_allclose(particles.m[particles.kind == BODY], 1000.0 * scene.dx**3)
+    np.testing.assert_allclose(particles.m[particles.kind == WALL], 1000.0 * scene.dx**3)
 
 
 def test_dam_break_box_probes_sit_a_spacing_off_the_front_face_and_the_top():
@@ -407,10 +437,11 @@ def test_dam_break_box_probes_are_a_spacing_from_the_box_particles():
     points = np.asarray(cases.gauges(BOX, 3, dx=scene.dx).pressure_points)
     on_box = particles.x[particles.kind == BODY]
     nearest = np.linalg.norm(points[:, None, :] - on_box[None, :, :], axis=2).min(axis=1)
-    # no closer than the fluid may start (geometry.py clears dx around a body), no farther
-    # than the box particles' spacing allows
-    assert np.all(nearest >= scene.dx * (1 - 1e-9))
-    assert np.all(nearest <= scene.dx * 1.5)
+    # a spacing off the face, and the box's outer layer half a spacing inside it (boundary
+    # 'adami'): at least 1.5 dx, at most that and half the lattice's diagonal across the face
+    dx = scene.dx
+    assert np.all(nearest >= 1.5 * dx * (1 - 1e-9))
+    assert np.all(nearest <= np.hypot(1.5 * dx, 0.5 * math.sqrt(2) * dx) * (1 + 1e-9))
 
 
 def test_dam_break_box_2d_gauges_are_the_centre_plane_of_the_3d_ones():

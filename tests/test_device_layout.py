@@ -192,7 +192,9 @@ def test_one_mass_per_kind_leaves_the_mass_array_out():
     assert "m" not in names
     assert "m" in {f.name for f in particle_fields(2, np.float32, True, True, "verlet", False)}
 
-    two = Scene(dim=2, dx=0.02)
+    # repulsive bodies' particles share their body's mass (boundary 'adami' gives them a
+    # fluid particle's, so that every kind has one mass again)
+    two = Scene(dim=2, dx=0.02, boundary="repulsive")
     two.add_fluid_box((0.0, 0.0), (0.4, 0.2))
     two.add_tank((0.0, 0.0), (1.0, 0.6))
     two.add_body("rectangle", (0.6, 0.4), (0.1, 0.1), density=500.0)

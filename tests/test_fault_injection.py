@@ -16,8 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from twinsph import cases
 from twinsph.checkpoint import read_checkpoint
 from twinsph.cli import main
+from twinsph.geometry import count_particles
 from twinsph.render import load_record
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -78,9 +80,11 @@ def test_sigkill_while_writing_a_snapshot_leaves_the_run_readable(killed_runs):
     assert record["status"] == "running"
     assert [s["file"] for s in record["snapshots"]] == ["snapshots/snap_00000.npz",
                                                         "snapshots/snap_00001.npz"]
+    scene = cases.get("dam-break", 2, dx=0.0365)
+    particles = sum(count_particles(scene, scene.resolve()).values())
     for snapshot in record["snapshots"]:
         with np.load(out / snapshot["file"]) as data:
-            assert data["x"].shape == (103, 2)
+            assert data["x"].shape == (particles, 2)
 
 
 def test_sigkill_while_rewriting_run_json_leaves_the_previous_record(killed_runs):

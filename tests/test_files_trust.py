@@ -222,7 +222,8 @@ def test_cli_dry_run_prints_the_estimate_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "never"
     assert main(["run", "dam-break", "--dx", str(DX), "--dry-run", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "estimate: ~103 particles" in printed and "steps" in printed
+    assert "estimate: ~242 particles (32 fluid, 210 wall, 0 body)" in printed
+    assert "steps" in printed
     assert "dry run" in printed and not out.exists()
 
 

@@ -90,7 +90,10 @@ def test_the_flat_record_is_every_name_once_and_builds_the_same_parameters():
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory) -> tuple[Path, twinsph.Simulation]:
-    sim = twinsph.Simulation(cases.get("dam-break", dim=2, dx=0.146 / 8), backend="reference")
+    # with the walls of the versions before `boundary` was a parameter: a checkpoint they
+    # wrote loads as what they ran
+    scene = cases.get("dam-break", dim=2, dx=0.146 / 8, boundary="repulsive")
+    sim = twinsph.Simulation(scene, backend="reference")
     return write_checkpoint(tmp_path_factory.mktemp("ckpt") / "checkpoint.npz", sim), sim
 
 
@@ -121,7 +124,7 @@ def test_a_checkpoint_without_the_later_parameters_loads_with_their_defaults(che
              "wall_slip"]
     loaded = read_checkpoint(_without(path, tmp_path / "old.npz", later))["params"]
     assert [getattr(loaded, n) for n in later] == ["molteni", False, "repulsive", 1, 0.0, None]
-    assert loaded == sim.params  # the dam break runs at those defaults
+    assert loaded == sim.params  # the dam break with those walls runs at those defaults
     with pytest.raises(ValueError, match="its parameters are incomplete .*'cfl'"):
         read_checkpoint(_without(path, tmp_path / "no_cfl.npz", ["cfl"]))
 

@@ -105,10 +105,14 @@ def test_overlapping_tanks_are_refused():
     _refused(scene, "tank[1]", "overlaps tank[0]")
 
 
-def test_tanks_whose_walls_touch_are_refused_and_tanks_apart_accepted():
-    touching = _tank_scene().add_tank((1.0 + 2 * DX, 0.0), (2.0, 1.0))
+@pytest.mark.parametrize("boundary,depth", [("adami", 3 * DX), ("repulsive", DX)])
+def test_tanks_whose_walls_touch_are_refused_and_tanks_apart_accepted(boundary, depth):
+    """`depth`: how far the walls reach beyond a face, ceil(2h/dx) = 3 layers at h/dx = 1.5
+    for the walls that carry pressure, the one row at dx for the repulsive walls."""
+    touching = _tank_scene(boundary=boundary).add_tank((1.0 + 2 * depth, 0.0), (2.0, 1.0))
     _refused(touching, "tank[1]", "overlaps tank[0]")
-    apart = _tank_scene(c0=10.0).add_tank((1.0 + 3 * DX, 0.0), (2.0, 1.0))
+    apart = _tank_scene(c0=10.0, boundary=boundary).add_tank((1.0 + 2 * depth + DX, 0.0),
+                                                               (2.0, 1.0))
     apart.resolve()
 
 
@@ -359,14 +363,20 @@ def test_estimate_of_strong_gravity_and_viscosity_gives_the_steps():
     assert strong["steps"] > 1e8
 
 
-def test_estimate_of_a_tall_tank_allocates_nothing():
-    scene = Scene(2, DX).add_tank((0.0, 0.0), (1.0, 1e6)).add_fluid_box((0.0, 0.0), (0.3, 0.3))
+@pytest.mark.parametrize("boundary", ["adami", "repulsive"])
+def test_estimate_of_a_tall_tank_allocates_nothing(boundary):
+    scene = Scene(2, DX, boundary=boundary).add_tank((0.0, 0.0), (1.0, 1e6))
+    scene.add_fluid_box((0.0, 0.0), (0.3, 0.3))
     tracemalloc.start()
     estimate = estimate_scene(scene, t_end=1.0)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    # two side walls of (1e6 m + dx) / dx + 1 particles each, the floor of (1 + 2 dx) / dx + 1
-    assert estimate["wall"] == 2 * (round(1e6 / DX) + 2) + 23
+    if boundary == "repulsive":
+        # two side walls of (1e6 m + dx) / dx + 1 particles each, the floor of (1 + 2 dx) /
+        # dx + 1
+        assert estimate["wall"] == 2 * (round(1e6 / DX) + 2) + 23
+    else:  # two side walls three layers deep, 1e6 m / dx rows each, and the floor's corners
+        assert estimate["wall"] == pytest.approx(2 * 3 * 1e6 / DX, rel=1e-4)
     assert estimate["fluid"] == 36
     assert peak < 20e6
 

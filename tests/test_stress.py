@@ -33,7 +33,8 @@ def test_internal_energy_is_the_integral_of_p_over_rho_squared():
 
 
 def test_total_energy_of_still_water_is_its_potential_and_internal_energy():
-    scene = cases.get("hydrostatic", dim=2, water_depth=0.2, dx=0.04)
+    # the repulsive walls (the poster's) hold a potential; walls that carry pressure none
+    scene = cases.get("hydrostatic", dim=2, water_depth=0.2, dx=0.04, boundary="repulsive")
     params = scene.resolve()
     particles, _ = build_particles(scene, params)
     fluid = particles.kind == 0

@@ -578,10 +578,11 @@ def _describe_miss(what: str, lo, hi, miss, tanks, up, wall_depth: float, dx: fl
     wall_far = face - wall_depth if side < 0 else face + wall_depth
     a = AXES[axis]
     beyond_wall = (far < wall_far) if side < 0 else (far > wall_far)
+    beyond_face = (far < face) if side < 0 else (far > face)
     inside = f"(its inside {_fmt(tank.lo)} .. {_fmt(tank.hi)})"
-    if beyond_wall and axis == up[0]:
+    if beyond_face and axis == up[0] and side < 0:  # all of it under the floor's face
         where = f"below the floor of tank[{t}] {inside}"
-    elif beyond_wall or (far < face if side < 0 else far > face):
+    elif beyond_wall or beyond_face:
         where = f"outside tank[{t}] {inside}"
     else:
         where = f"{into} {_face_name(t, axis, side, up)}"
@@ -595,7 +596,7 @@ def _describe_miss(what: str, lo, hi, miss, tanks, up, wall_depth: float, dx: fl
 
 FLUID_RULE = ("expected fluid particles inside a tank's walled faces or on them (a box may "
               "fill a tank up to its faces: its particles then sit about dx/2 inside, the "
-              "walls dx beyond)")
+              "walls' first particles dx/2 beyond, dx with boundary='repulsive')")
 BODY_RULE = "expected a body inside a tank's walled faces (touching one is allowed)"
 
 

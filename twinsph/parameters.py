@@ -67,6 +67,10 @@ WALL_SLIPS = ("wall-velocity", "no-slip")
 #: wall_slip's default for each boundary model that has one: 'repulsive' walls take no
 #: part in the viscous terms (only the Monaghan 2005 normal force), so they have none.
 DEFAULT_WALL_SLIP = {"dbc": "wall-velocity", "adami": "wall-velocity"}
+#: The walls' and bodies' model of a scene that names none: the generalised wall, which
+#: carries the fluid's pressure (docs/decisions.md, "The default boundary"). The poster's
+#: Monaghan-Kos walls are boundary='repulsive'.
+DEFAULT_BOUNDARY = "adami"
 
 #: Default h/dx per kernel: Wendland C2 1.5, cubic spline 1.3.
 DEFAULT_H_OVER_DX = {"wendland": 1.5, "cubic": 1.3}
@@ -401,21 +405,23 @@ class Walls:
     """The tank walls' model: repulsive particles, or layers of boundary particles that
     carry a pressure."""
 
-    boundary: str = "repulsive"  # defaulted: checkpoints written without it still load
-    # the same; None for 'repulsive' walls (they have no slip condition to set), and for the
-    # layered walls of a checkpoint without it, what they ran with, 'wall-velocity'
+    # "repulsive" for a checkpoint written without it (what every earlier version ran), so it
+    # still loads the same; a new scene's default is DEFAULT_BOUNDARY (resolve)
+    boundary: str = "repulsive"
+    # None for 'repulsive' walls (they have no slip condition to set), and for the layered
+    # walls of a checkpoint without it, what they ran with, 'wall-velocity'
     wall_slip: str | None = None
 
     DOCS: ClassVar[dict[str, str]] = {
-        "boundary": "the tank walls: 'repulsive' (one layer of Monaghan 2005 repulsive "
-        "particles, default) or 'dbc' (dynamic boundary particles, Crespo et al. 2007, as in "
-        "DualSPHysics: layers of wall particles, as deep as the kernel's support, that carry a "
-        "density by the continuity equation and a pressure into the fluid's momentum equation; "
-        "integrator 'verlet' or 'verlet-dualsphysics', continuity density, no bodies for now) "
-        "or 'adami' (the same layers, whose pressure is extrapolated from the fluid around "
-        "them, Adami, Hu & Adams 2012, as in PySPH; bodies made the same way, a support "
-        "deep, moved by the fluid's pressure and viscous forces on them, touching walls and "
-        "each other through contact springs; continuity density)",
+        "boundary": "the tank walls and bodies: 'adami' (default: layers of wall particles as "
+        "deep as the kernel's support, whose pressure is extrapolated from the fluid around "
+        "them, Adami, Hu & Adams 2012, as in PySPH; bodies made the same way, moved by the "
+        "fluid's pressure and viscous forces on them, touching walls and each other through "
+        "contact springs; continuity density), 'dbc' (dynamic boundary particles, Crespo et "
+        "al. 2007, as in DualSPHysics: the same layers, carrying a density by the continuity "
+        "equation and a pressure into the fluid's momentum equation; integrator 'verlet' or "
+        "'verlet-dualsphysics', continuity density, no bodies for now) or 'repulsive' (one "
+        "layer of Monaghan 2005 repulsive particles, the poster's walls and bodies)",
         "wall_slip": "what the viscous terms (artificial and laminar) of the fluid's pairs with "
         "wall and body particles see: 'wall-velocity' (each particle's own velocity, 0 for a "
         "wall, the rigid velocity for a body's; DualSPHysics's SlipMode 'DBC vel=0') or "
@@ -441,7 +447,7 @@ class Walls:
 
     @classmethod
     def resolve(cls, given: dict[str, Any]) -> Walls:
-        boundary = given.get("boundary", "repulsive")
+        boundary = given.get("boundary", DEFAULT_BOUNDARY)
         wall_slip = given.get("wall_slip")
         if wall_slip is None:
             wall_slip = DEFAULT_WALL_SLIP.get(boundary)
@@ -478,16 +484,16 @@ class Walls:
                            "boundary='dbc' needs 'continuity'")
             if bodies:
                 raise fail("boundary", "dbc",
-                           "a scene with bodies needs boundary='repulsive' (no body-wall "
-                           "contact through dynamic boundary particles yet)")
-        if self.boundary == "adami":
-            if not (tanks or bodies):
-                raise fail("boundary", "adami", "the scene has no tank walls or bodies to "
-                           "build")
+                           "a scene with bodies needs boundary='adami' or 'repulsive' (no "
+                           "body-wall contact through dynamic boundary particles yet)")
+        # a scene without walls or bodies builds no layers and runs no wall stage, whatever
+        # the boundary says
+        if self.boundary == "adami" and (tanks or bodies):
             if density.density_method != "continuity":
                 raise fail("density_method", density.density_method,
-                           "boundary='adami' needs 'continuity' (the walls are not in the "
-                           "summed density)")
+                           "boundary='adami' (the default) needs 'continuity': the walls are "
+                           "not in the summed density; summation runs with "
+                           "boundary='repulsive'")
 
 
 @dataclass(frozen=True)
