@@ -176,10 +176,12 @@ def test_stages_match_reference_when_sphere_is_half_in_water_3d():
 
 def test_stages_match_reference_with_two_bodies_of_different_particle_masses():
     """Two bodies of different density: their particles differ in mass, so the kernels read
-    each particle's own (a mass array, UNIFORM_MASS off) and the body sums each member's."""
+    each particle's own (a mass array, UNIFORM_MASS off) and the body sums each member's.
+    The repulsive bodies: the bodies that carry pressure give each particle a fluid
+    particle's mass whatever the body's density."""
     from twinsph import Scene
 
-    scene = Scene(dim=2, dx=0.02)
+    scene = Scene(dim=2, dx=0.02, boundary="repulsive")
     scene.add_fluid_box((0.0, 0.0), (1.0, 0.4))
     scene.add_tank((0.0, 0.0), (1.0, 0.6))
     scene.add_body("rectangle", (0.3, 0.3), (0.12, 0.08), density=500.0)
@@ -195,12 +197,13 @@ def test_walls_amid_the_fluid_in_scene_order_keep_their_frames():
     """Where the walls are not one run of scene indices (a fluid particle moved amid them),
     the frame rows come from the gathered frame_id (FRAME_BY_ID off): the rates equal
     those of the same particles in the scenes' own order (to rounding: within a cell the
-    sums run in another order)."""
+    sums run in another order). The repulsive walls: the layered walls have no frames."""
     from dataclasses import fields
 
     from twinsph.gpu.backend import GpuBackend
 
-    sim = Simulation(cases.get("dam-break", 2, dx=0.0146), backend="reference")
+    sim = Simulation(cases.get("dam-break", 2, dx=0.0146, boundary="repulsive"),
+                     backend="reference")
     sim.run(1e9, max_steps=60, progress=False)
     particles, bodies = sim.backend.state()
     first_wall = int(np.flatnonzero(particles.kind != 0)[0])

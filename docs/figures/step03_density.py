@@ -18,8 +18,10 @@ fig, axes = plt.subplots(1, 3, figsize=(10, 3.2), layout="constrained",
                          gridspec_kw={"width_ratios": [0.8, 1.3, 1.3]})
 ax = axes[0]
 for method, style in (("continuity", "o"), ("summation", "x")):
-    sim = Simulation(cases.get("dam-break", dim=2, dx=DX, density_method=method),
-                     backend="reference")
+    # summation runs with the poster's walls: the layers that carry pressure are not in the
+    # summed density
+    scene = cases.get("dam-break", dim=2, dx=DX, density_method=method, boundary="repulsive")
+    sim = Simulation(scene, backend="reference")
     pt = sim.backend.particles
     column = (pt.kind == FLUID) & (np.abs(pt.x[:, 0] - 0.5 * A) < 0.5 * DX + 1e-9)
     ax.plot(pt.rho[column] / 1000.0 - 1.0, pt.x[column, 1] / A, style, ms=4,
