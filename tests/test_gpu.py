@@ -510,8 +510,8 @@ def test_same_scene_twice_gives_bit_identical_results():
 GATHER_RUNS = [  # (case, dim, settings, CUDA graphs): every kind of gathered array
     ("dam-break-body", 2, {}, "0"),
     ("dam-break-body", 3, {}, "0"),
-    ("dam-break-body", 2, {"integrator": "predictor-corrector", "density_method": "summation"},
-     "0"),
+    ("dam-break-body", 2, {"integrator": "predictor-corrector", "density_method": "summation",
+                           "boundary": "repulsive"}, "0"),  # summation: the poster's walls
     ("dam-break", 3, {"integrator": "verlet-dualsphysics"}, "0"),
     # the copies back from the scratch in captured graphs (a card's: graphs are not emulated)
     pytest.param("dam-break-body", 2, {}, "1", marks=pytest.mark.card),

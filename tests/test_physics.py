@@ -123,8 +123,8 @@ def _hydrostatic_tank_at_2s(**scheme):
 def test_hydrostatic_tank_pressure_and_stillness():
     """H = 0.5 m, dx = H/25, t = 2 s: pressure averaged in layers more than 3h from the side
     walls within 5% of rho0 g H of rho0 g (H - y) at every depth; no particle lost; the
-    largest speed below 2% of sqrt(g H)."""
-    errors, lost, speed = _hydrostatic_tank_at_2s()
+    largest speed below 2% of sqrt(g H). The poster's repulsive walls, asked for by name."""
+    errors, lost, speed = _hydrostatic_tank_at_2s(boundary="repulsive")
     assert lost == 0
     assert max(errors) <= 0.05, f"layer pressure error {max(errors):.3f}"
     assert speed <= 0.02, f"max speed {speed:.4f} sqrt(gH)"
