@@ -97,9 +97,10 @@ def test_a_run_samples_its_gauges_and_writes_them_to_gauges_csv(tmp_path):
 @pytest.mark.slow
 def test_force_on_a_body_held_still_in_still_water_is_its_buoyancy():
     """A fixed disc (R = 0.06 m) under 0.2 m of water: the mean hydrodynamic force over the
-    last 0.2 s is upward and within 15% of rho0 g pi (R + dx)^2. The repulsive force keeps
-    the fluid about one dx off the body's surface, so the body displaces a disc of radius
-    about R + dx (with R alone the buoyancy would be 26% lower at this dx); the gauges run
+    last 0.2 s is upward and within 5% of rho0 g pi R^2 (measured: 3.1% above). The body's
+    particles carry the fluid's pressure and the fluid starts dx/2 off its surface, so it
+    displaces its own disc (the poster's repulsive bodies held the water about one dx off,
+    displacing a disc of about R + dx: 15% was their allowance about that); the gauges run
     and are written to gauges.csv."""
     dx, radius, depth, width = 0.01, 0.06, 0.4, 0.8
     scene = twinsph.Scene(2, dx, damping_time=0.3)
@@ -111,7 +112,7 @@ def test_force_on_a_body_held_still_in_still_water_is_its_buoyancy():
                               sample_interval=0.02, gauges=gauges)
     late = result.bodies["t"] > 0.4
     lift = result.bodies["force"][late, 0, 1].mean()
-    assert lift == pytest.approx(1000 * G * np.pi * (radius + dx) ** 2, rel=0.15)
+    assert lift == pytest.approx(1000 * G * np.pi * radius**2, rel=0.05)
     assert np.abs(result.bodies["center"] - (width / 2, 0.2)).max() == 0.0  # held still
     assert result.gauges["height_0 [m]"][-1] == pytest.approx(depth, abs=dx)
     probe = result.gauges["p_0 [Pa]"][-1]
