@@ -236,6 +236,11 @@ class RankBackend(ParallelBackend):
         self.run_blocks(loops.update_block, self.even_blocks, state, table, phys, density_step,
                         rates)
         self.halo_fresh = False
+        self.wall_pressures(state, table, phys)
+
+    def wall_pressures(self, state, table, phys) -> None:
+        """The walls' and bodies' pressure extrapolated from the fluid (boundary 'adami'),
+        from the fluid's pressures just computed, the halo's among them."""
         if phys.adami:
             self.refresh_halo()
             self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys,
@@ -249,11 +254,7 @@ class RankBackend(ParallelBackend):
     def pressure_stage(self, state, table, phys) -> None:
         self.run_blocks(loops.pressure_block, self.even_blocks, state, table, phys)
         self.halo_fresh = False
-        if phys.adami:
-            self.refresh_halo()
-            self.run_blocks(loops.wall_pressure_block, self.even_blocks, state, table, phys,
-                            scratch=True)
-            self.halo_fresh = False
+        self.wall_pressures(state, table, phys)
 
     def advect_stage(self, phase, dt, damping, max_move, motion, start, rank, phys) -> int:
         if phase == FORCES_ONLY:
