@@ -22,10 +22,10 @@ gauge H(K+1) (run.json's `gauges` says where each samples):
 - P1-P4 on the front face x = 0.8245 at y = 0.021, 0.061, 0.101, 0.141 m; P5-P8 on the top
   y = 0.161 at x = 0.8035, 0.7635, 0.7235, 0.6835 m (0.021 m behind the front edge, then every
   0.04 m); all on the centre plane z = 0.5. Each probe stands one spacing dx off its face,
-  into the water: the box's particles sit on its faces (twinsph/geometry.py), so the probe
-  is as far from them as a probe on a tank face is from the wall's particles (dx outside
-  the face), at the edge of the band geometry.py keeps clear of fluid around a body; it
-  reaches the sensor's place as dx -> 0. A probe with no water within 2h reads NaN (dry).
+  into the water, half a spacing beyond the fluid's first row (which starts dx/2 off the
+  face, the box's outer layer lying dx/2 inside it; with boundary='repulsive' the box's
+  particles sit on its faces and the fluid starts dx off them, at the probe); it reaches
+  the sensor's place as dx -> 0. A probe with no water within 2h reads NaN (dry).
 - H1-H4 at x = 0.496, 0.992, 1.488 m (between the near wall and the column; H1 behind the
   box, H2 in front of it) and x = 2.638 m (in the reservoir). The column-height gauge of
   `twinsph.gauges` reads the highest water within dx of that x across the whole width, not
@@ -42,10 +42,12 @@ The 2D case is the x-y slice of the same scene at the centre plane: a 0.161 m sq
 floor, which the wave cannot pass round as it does in 3D, so the pressures on it are not
 the experiment's.
 
-The box's particles each carry a fluid particle's mass rho0 dx^d, as the tank's wall
-particles do (twinsph/geometry.py), so that its faces hold the water off as the walls do
-(the factor m_k / (m_a + m_k) = 1/2 of the Monaghan 2005 boundary law, docs/theory.md
-section 6.2, at every spacing); the box being fixed, its mass serves nothing else.
+The box's particles each carry the water's mass of their lattice cell, as the tank's wall
+particles do (twinsph/geometry.py): with the default walls they fill the box a support deep
+and carry the fluid's pressure; with boundary='repulsive' they lie on its faces and hold the
+water off as the walls do (the factor m_k / (m_a + m_k) = 1/2 of the Monaghan 2005 boundary
+law, docs/theory.md section 6.2, at every spacing). The box being fixed, its mass serves
+nothing else.
 
 Defaults: dx = box height / 10 = 0.0161 m (10 spacings across the box; 160 000 fluid and
 about 210 000 particles in all in 3D, 2 584 fluid in 2D); t_end = 1 s: the front strikes the
