@@ -16,12 +16,14 @@ from twinsph.experiments import load
 G = 9.81
 
 
-def test_dam_break_front_within_15_percent_of_martin_moyce():
-    """n^2 = 2 column (a = 0.146 m, dx = a/20): mean relative error of Z = x/a against the
+def test_dam_break_front_within_10_percent_of_martin_moyce():
+    """n^2 = 2 column (a = 0.146 m, dx = a/15): mean relative error of Z = x/a against the
     Martin & Moyce a = 2.25 in table, at the table's own times T = t sqrt(2g/a), no time
-    shift, over the points before the front reaches the far wall (Z < 4)."""
+    shift, over the points before the front reaches the far wall (Z < 4). Measured with the
+    default walls 7.0% (the poster's repulsive walls 12.5%; docs/decisions.md, "The default
+    boundary")."""
     a = 0.146
-    scene = cases.get("dam-break", dim=2, dx=a / 20)
+    scene = cases.get("dam-break", dim=2, dx=a / 15)
     table = load("martin_moyce_1952_n2_2_a2.25in_front_table")
     valid = table["Z"] < 4.0
     t_last = table["T"][valid].max() / np.sqrt(2 * G / a)
@@ -30,7 +32,7 @@ def test_dam_break_front_within_15_percent_of_martin_moyce():
     time_scaled = result.front["t"] * np.sqrt(2 * G / a)
     front = np.interp(table["T"][valid], time_scaled, result.front["x"] / a)
     error = np.mean(np.abs(front - table["Z"][valid]) / table["Z"][valid])
-    assert error <= 0.15, f"mean relative front error {error:.3f}"
+    assert error <= 0.10, f"mean relative front error {error:.3f}"
     assert result.lost == 0
 
 
