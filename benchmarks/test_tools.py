@@ -303,6 +303,7 @@ def test_fault_matrix_runs_its_rows_cheapest_first_and_keeps_each_outcome(tmp_pa
     assert len(gpu_2d) == 6 * 3 * 2 and {r.refine for r in gpu_2d} == {1.0, 2.0, 4.0}
 
 
+@pytest.mark.slow  # ~40 s: keeps the README's test command within 5 minutes
 def test_scaling_model_halo_counts_equal_a_brute_force_count_from_positions():
     """The halo the model counts (halo.rows_to, as the ranks call it) is every other rank's
     particle within the stencil's reach (reach x cell) of a slab's faces, and holds every

@@ -68,6 +68,7 @@ def test_the_plan_names_the_wall_pressure_not_the_wall_repulsion():
     assert not any("repulsion" in t for t in sim.plan.terms["compute_force"])
 
 
+@pytest.mark.slow  # ~20 s: keeps the README's test command within 5 minutes
 @pytest.mark.parametrize("integrator", ["verlet", "verlet-dualsphysics"])
 def test_dam_break_walls_hold_the_fluid_with_their_pressure(integrator):
     """The column falls on the floor and runs into the far wall: the walls' densities rise

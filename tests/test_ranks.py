@@ -178,6 +178,7 @@ sys.exit(cli.main(sys.argv[1:]))
 
 
 @needs_mpi
+@pytest.mark.slow  # ~35 s of two ranks compiling: keeps the README's test command within 5 min
 def test_an_exception_on_one_rank_stops_every_rank_naming_it(tmp_path):
     script = tmp_path / "fail.py"
     script.write_text(FAILING_RANK)

@@ -101,6 +101,7 @@ def test_every_spec_builds_its_scene():
         assert scene.resolve().dx > 0 and math.isfinite(spec.t_end), spec.setting
 
 
+@pytest.mark.slow  # ~12 s: keeps the README's test command within 5 minutes
 def test_stress_command_writes_rows(tmp_path):
     stress.main(["--quick", "--only", "perturbed", "--out", str(tmp_path)])
     (md,) = tmp_path.glob("stress-reference-*.md")
