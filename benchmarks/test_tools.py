@@ -55,7 +55,7 @@ def test_speedup_is_reference_time_over_gpu_time_at_the_same_n():
     assert speedups(rows) == {"float32": [{"n_particles": 100, "speedup": 500.0}]}
 
 
-@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("dim", [2, pytest.param(3, marks=pytest.mark.slow)])  # 3D: ~16 s
 def test_floor_neighbour_counts_match_the_brute_force_pairs(dim):
     scene = dam_break(2e3 if dim == 2 else 1e3, dim)  # 3D: 6009 particles, 36e6 pairs
     params = scene.resolve()
