@@ -455,9 +455,9 @@ class Walls:
 
     def refuse_combinations(self, integration: Integration, density: Density, tanks: bool,
                             bodies: bool) -> None:
-        """ValueError for layered walls in a scene without `tanks` (dbc) or without tanks
-        or bodies (adami), for dbc with `bodies`, or with an integration or density that does
-        not carry their densities; for a wall_slip the boundary model does not define."""
+        """ValueError for dbc in a scene without `tanks` or with `bodies`, for layered walls
+        (of a scene that has them) with an integration or density that does not carry their
+        densities; for a wall_slip the boundary model does not define."""
         if self.boundary == "repulsive" and self.wall_slip is not None:
             raise fail("wall_slip", self.wall_slip,
                        "boundary='repulsive' walls take no part in the viscous terms (only "
