@@ -1,7 +1,7 @@
 """Against DualSPHysics's own dam breaks (issue 6's targets), on the GPU.
 
     python -m benchmarks.dualsphysics [--dims 2 3] [--integrators verlet verlet-dualsphysics]
-        [--boundaries repulsive dbc] [--cells-per-support 1 2] [--table-skins 0 0.2]
+        [--boundaries adami dbc repulsive] [--cells-per-support 1 2] [--table-skins 0 0.2]
         [--developed 0.3] [--whole-run 0.3] [--delta-lagged]
 
 DualSPHysics v5.4 on an H200, float32, CFL 0.2, delta-SPH 0.1, one force evaluation per
@@ -15,8 +15,10 @@ dp = 1.96 mm (2D); 106 s at 4.31 ms is 40.7 us, h = 6.9 mm, dp = 4.0 mm (3D). Th
 the dam break of twinsph.cases with a 1 m column at dp = 2 mm (500,000 fluid particles), the
 3D one a 0.3 m column at 4 mm (843,750 fluid). Both integrators run: 'verlet' (ours,
 kick-drift-kick, three neighbour passes) and 'verlet-dualsphysics' (DualSPHysics's own
-scheme, one pass), with the repulsive walls and, with `--boundaries ... dbc`, with dynamic
-boundary particles (DualSPHysics's walls, 2h deep: more wall particles); with
+scheme, one pass), with the default walls (the generalised wall of Adami et al. 2012) and,
+with `--boundaries`, with dynamic boundary particles ('dbc', DualSPHysics's walls: the same
+layers a support deep, without the extrapolated pressure) or the poster's repulsive walls
+(one layer); with
 `--cells-per-support 1 2`, on cells of 2h and of h (DualSPHysics's two cell modes); with
 `--table-skins`, with tables kept while no particle has moved half the skin (twinsph/grid.py),
 timed after `--developed` simulated seconds of flow, when the surge runs fast and the table
@@ -31,6 +33,7 @@ from __future__ import annotations
 import argparse
 
 from twinsph import cases
+from twinsph.parameters import BOUNDARIES, DEFAULT_BOUNDARY
 
 from .record import run_record, write_record
 from .timing import build, synchronize, time_steps
@@ -47,8 +50,8 @@ SCENES = {2: {"column_width": 1.0, "dx": 0.002}, 3: {"column_width": 0.3, "dx": 
 TARGET_SHARE = 0.5
 
 
-def scene_for(dim: int, integrator: str, boundary: str = "repulsive", cells_per_support: int = 1,
-              table_skin: float = 0.0, delta_lagged: bool = False):
+def scene_for(dim: int, integrator: str, boundary: str = DEFAULT_BOUNDARY,
+              cells_per_support: int = 1, table_skin: float = 0.0, delta_lagged: bool = False):
     ref = DUALSPHYSICS[dim]
     return cases.get("dam-break", dim, **SCENES[dim], kernel=ref["kernel"],
                      h_over_dx=ref["h_over_dx"], c0=ref["c0"], integrator=integrator,
@@ -57,8 +60,8 @@ def scene_for(dim: int, integrator: str, boundary: str = "repulsive", cells_per_
 
 
 def measure(dim: int, integrator: str, precision: str, min_time: float,
-            boundary: str = "repulsive", cells_per_support: int = 1, table_skin: float = 0.0,
-            developed: float = 0.0, delta_lagged: bool = False) -> dict:
+            boundary: str = DEFAULT_BOUNDARY, cells_per_support: int = 1,
+            table_skin: float = 0.0, developed: float = 0.0, delta_lagged: bool = False) -> dict:
     """One scene timed (benchmarks/timing.py) after `developed` simulated seconds of flow
     (the table skin keeps the table for fewer steps where the flow is fast; from t = 0 the
     still column would flatter it). `delta_lagged`: the density diffusion from rho^{n-1},
@@ -86,6 +89,8 @@ def measure(dim: int, integrator: str, precision: str, min_time: float,
            "precision": precision, "n_particles": n,
            "n_fluid": sim.particle_counts["fluid"], "mean_dt_s": mean_dt,
            "ns_per_particle_step": timing["seconds_per_step"] / n * 1e9,
+           "ns_per_fluid_particle_step": (timing["seconds_per_step"]
+                                          / sim.particle_counts["fluid"] * 1e9),
            "wall_s_per_simulated_s": timing["seconds_per_step"] / mean_dt, **timing}
     row["share_of_dualsphysics_ns"] = row["ns_per_particle_step"] / ref["ns_per_particle_step"]
     row["share_of_dualsphysics_per_simulated_s"] = (row["wall_s_per_simulated_s"]
@@ -96,8 +101,8 @@ def measure(dim: int, integrator: str, precision: str, min_time: float,
 
 
 def whole_run(dim: int, integrator: str, precision: str, t_end: float,
-              boundary: str = "repulsive", cells_per_support: int = 1, table_skin: float = 0.0,
-              delta_lagged: bool = False) -> dict:
+              boundary: str = DEFAULT_BOUNDARY, cells_per_support: int = 1,
+              table_skin: float = 0.0, delta_lagged: bool = False) -> dict:
     """Wall time of a whole run from t = 0 to t_end as the driver runs it (its read
     interval, no stage timers), over the simulated time: DualSPHysics's figure is a whole
     run's too. The still start, the collapse and the surge all count."""
@@ -127,8 +132,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dims", type=int, nargs="*", choices=(2, 3), default=[2, 3])
     parser.add_argument("--integrators", nargs="*", default=["verlet", "verlet-dualsphysics"])
-    parser.add_argument("--boundaries", nargs="*", choices=("repulsive", "dbc"),
-                        default=["repulsive"])
+    parser.add_argument("--boundaries", nargs="*", choices=BOUNDARIES,
+                        default=[DEFAULT_BOUNDARY])
     parser.add_argument("--cells-per-support", type=int, nargs="*", choices=(1, 2, 3),
                         default=[1])
     parser.add_argument("--table-skins", type=float, nargs="*", default=[0.0],
@@ -176,6 +181,7 @@ def main(argv=None) -> int:
               f"N={row['n_particles']:>9} "
               f"{row['seconds_per_step'] * 1e3:7.3f} ms/step "
               f"{row['ns_per_particle_step']:6.2f} ns "
+              f"({row['ns_per_fluid_particle_step']:.2f} a fluid particle) "
               f"(DualSPHysics {ref['ns_per_particle_step']}) "
               f"{row['wall_s_per_simulated_s']:7.1f} s/simulated s (DualSPHysics "
               f"{ref['wall_s_per_simulated_s']}), dt {row['mean_dt_s'] * 1e6:.2f} us, "

@@ -4,6 +4,7 @@ finer, each run to its end or to its first fault.
     python -m benchmarks.fault_matrix --backend gpu --boundary adami --out results.json
     python -m benchmarks.fault_matrix --backend parallel --boundary adami --dims 2
     python -m benchmarks.fault_matrix --dry-run       # the rows and their estimates only
+    python -m benchmarks.fault_matrix --backend gpu --only water-entry --dims 2 --refines 4
 
 The rows (`matrix`), on the GPU: in 2D every case at the default spacing, 2x and 4x finer,
 in float32 and float64; in 3D every case at the default and 2x finer in float32 and at the
@@ -148,6 +149,10 @@ def main(argv=None) -> int:
     parser.add_argument("--boundary", default="adami", choices=("repulsive", "dbc", "adami"))
     parser.add_argument("--dims", type=int, nargs="+", default=[2, 3], choices=(2, 3))
     parser.add_argument("--only", nargs="+", help="only these cases")
+    parser.add_argument("--refines", type=float, nargs="+",
+                        help="only the rows at these refinements (spacing = default / refine)")
+    parser.add_argument("--precisions", nargs="+", choices=("float32", "float64"),
+                        help="only the rows in these precisions")
     parser.add_argument("--budget-s", type=float, default=math.inf,
                         help="wall seconds for the whole call; rows not begun are 'not run'")
     parser.add_argument("--row-s", type=float, default=120.0,
@@ -159,7 +164,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     rows = [r for r in matrix(args.backend, tuple(args.dims))
-            if not args.only or r.case in args.only]
+            if (not args.only or r.case in args.only)
+            and (not args.refines or r.refine in args.refines)
+            and (not args.precisions or r.precision in args.precisions)]
     if args.t_end is not None:
         for row in rows:
             row.t_end = args.t_end

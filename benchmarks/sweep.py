@@ -10,7 +10,9 @@ middle one) one option changed at a time: kernel (cubic spline, h/dx 1.3), h/dx 
 2.0 with Wendland), artificial viscosity alpha (0, 0.05, 0.1), delta-SPH off or in its
 hydrostatic-free form (delta_method 'fourtakas', Fourtakas et al. 2019), density by
 summation, the predictor-corrector and the one-pass 'verlet-dualsphysics' integrators (the
-latter only where the scene can run it: no bodies), CFL 0.1 and 0.4, dynamic boundary
+latter only where the scene can run it: no bodies), CFL 0.1 and 0.4, the no-slip walls
+(wall_slip 'no-slip', Adami et al. 2012 eqs. 22-23, beside the default 'wall-velocity'),
+dynamic boundary
 particles (boundary 'dbc': scenes with tank walls and no bodies) and the poster's repulsive
 walls (boundary 'repulsive'), measured beside the default but never recommended: the walls
 are chosen for robustness, not by this sweep's allowance. Each run gives (wall
@@ -57,6 +59,7 @@ OPTIONS = {
     "integrator": [("predictor-corrector", {"integrator": "predictor-corrector"}),
                    ("verlet-dualsphysics", {"integrator": "verlet-dualsphysics"})],
     "cfl": [("CFL 0.1", {"cfl": 0.1}), ("CFL 0.4", {"cfl": 0.4})],
+    "wall_slip": [("no-slip walls", {"wall_slip": "no-slip"})],
     "boundary": [("dynamic boundary particles", {"boundary": "dbc"}),
                  ("the poster's repulsive walls", {"boundary": "repulsive"})],
 }

@@ -1,11 +1,13 @@
 """The wall models side by side: each validation case's main error and run time at several
-resolutions, with the repulsive walls (the default), dynamic boundary particles
-(boundary='dbc', Crespo et al. 2007) and the generalised wall (boundary='adami', Adami et al.
-2012), the last also with each of its slip conditions named (adami-wall-velocity,
-adami-no-slip: wall_slip, Adami et al. 2012 eqs. 22-23).
+resolutions, with the poster's repulsive walls (boundary='repulsive', Monaghan 2005), dynamic
+boundary particles (boundary='dbc', Crespo et al. 2007) and the generalised wall (the
+default, boundary='adami', Adami et al. 2012), the last also with each of its slip
+conditions named (adami-wall-velocity, adami-no-slip: wall_slip, Adami et al. 2012 eqs.
+22-23).
 
     python -m benchmarks.wall_models [--cases dam-break dam-break-square]
-        [--resolutions 10 15 20] [--backend reference|parallel|gpu] [--out DIR_OR_FILE]
+        [--resolutions 10 15 20] [--backend reference|parallel|gpu] [--set alpha=0.1]
+        [--out DIR_OR_FILE]
 
 Each case runs to its sweep's end time (benchmarks/validation_cases.py `sweep_t_end`: the
 front data only for the dam breaks) or to `--t-end`, at the case's settings, once per wall
@@ -31,14 +33,14 @@ WALL_MODELS = {"repulsive": {"boundary": "repulsive"}, "dbc": {"boundary": "dbc"
 
 
 def run(cases, resolutions, backend: str, models=tuple(WALL_MODELS),
-        t_end: float | None = None) -> list[dict]:
+        t_end: float | None = None, common: dict | None = None) -> list[dict]:
     rows = []
     for name in cases:
         vcase = validation_cases.get(name)
         case_t_end = t_end or vcase.sweep_t_end or vcase.t_end
         for resolution in resolutions:
             for model in models:
-                overrides = WALL_MODELS[model]
+                overrides = {**(common or {}), **WALL_MODELS[model]}
                 record = run_validation(vcase, resolution, backend, None, overrides=overrides,
                                         t_end=case_t_end)
                 error = (record.metrics.get(vcase.primary, math.nan) if record.fault is None
@@ -54,6 +56,17 @@ def run(cases, resolutions, backend: str, models=tuple(WALL_MODELS),
     return rows
 
 
+def parse_setting(item: str) -> tuple[str, object]:
+    """'alpha=0.1' -> ('alpha', 0.1): a number where it reads as one, else the text."""
+    name, sep, value = item.partition("=")
+    if not sep:
+        raise SystemExit(f"--set {item!r}: expected NAME=VALUE")
+    try:
+        return name, float(value)
+    except ValueError:
+        return name, value
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="+", default=["dam-break", "dam-break-square"])
@@ -65,12 +78,16 @@ def main(argv=None) -> int:
                         default=list(WALL_MODELS))
     parser.add_argument("--t-end", type=float, default=None,
                         help="simulated time [s] (default: the case's sweep end time)")
+    parser.add_argument("--set", nargs="+", default=[], metavar="NAME=VALUE",
+                        help="scheme parameters for every run (e.g. alpha=0.1)")
     parser.add_argument("--out", default=None)
     args = parser.parse_args(argv)
+    common = dict(parse_setting(item) for item in args.set)
     record = run_record("wall_models", with_card=args.backend == "gpu")
     record["backend"] = args.backend
+    record["common_settings"] = common
     record["rows"] = run(args.cases, args.resolutions, args.backend, args.boundaries,
-                         args.t_end)
+                         args.t_end, common)
     path = write_record(record, args.out, "wall_models")
     print(f"wrote {path}")
     return 0
