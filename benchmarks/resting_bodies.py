@@ -7,8 +7,9 @@ A tank 1 m wide (in 3D 1 x 0.6 m across), 0.4 m of still water (hydrostatic star
 square block 0.1 m a side (a cube in 3D), with the default walls and bodies (boundary
 'adami', its contact springs between body and wall particles; docs/theory.md section 13.4).
 A block denser than water is released with its centre 0.3 m up and sinks; at t_end it must
-rest on the floor: its speed small, no body particle below the floor's face, and the gap
-between its bottom and the face within dx of the springs' resting gap
+rest on the floor: its vertical speed small (the contact springs are normal to the floor,
+so a block the sloshing water pushes may slide), no body particle below the floor's face, and
+the gap between its bottom and the face within dx of the springs' resting gap
 (`twinsph.parameters.contact_resting_gap`). A block lighter than water is placed on the floor
 at the resting gap (one layer of water under it) and must rise: at t_end its centre is
 reported with the height at which it floats. Every 0.05 s the centre's height is sampled.
@@ -33,7 +34,7 @@ DEPTH = 0.4  # still water [m]
 SIDE = 0.1  # the block's side [m]
 WIDTH_3D = (1.0, 0.6)  # the tank across in 3D: x, z [m]
 RELEASE_HEIGHT = 0.3  # a sinking block's centre at t = 0 [m]
-SETTLED_SPEED = 0.02  # [m/s]: a block slower than this at t_end is at rest
+SETTLED_SPEED = 0.02  # [m/s]: a block moving up or down slower than this at t_end is at rest
 
 
 def scene(dim: int, dx: float, density: float) -> Scene:
@@ -82,17 +83,19 @@ def run(dim: int, dx: float, density: float, t_end: float, backend: str, precisi
            "precision": sim.backend.precision, "t_end": sim.t,
            "particles": sim.particle_counts["total"], "times": times, "heights": heights,
            "speed": float(np.linalg.norm(bodies.velocity[0])),
+           "vertical_speed": float(abs(bodies.velocity[0][1])),
            "wall_time": time.perf_counter() - start}
     if density > 1000.0:
         gap = contact_resting_gap(built.resolve())
         bottom = float(bodies.center[0, 1]) - 0.5 * SIDE
         row.update(sinks=True, resting_gap=gap, bottom=bottom,
                    gap_error_dx=(bottom - gap) / dx, lowest_particle=float(body_y.min()),
-                   at_rest=bool(row["speed"] < SETTLED_SPEED and abs(bottom - gap) < dx
+                   at_rest=bool(row["vertical_speed"] < SETTLED_SPEED and abs(bottom - gap) < dx
                                 and body_y.min() > 0.0))
         print(f"{dim}D dx={dx:g} density {density:g}: bottom {bottom:.4f} m "
               f"({row['gap_error_dx']:+.2f} dx from the resting gap {gap:.4f} m), lowest "
-              f"particle {body_y.min():+.4f} m, speed {row['speed']:.4f} m/s, "
+              f"particle {body_y.min():+.4f} m, speed {row['speed']:.4f} m/s (vertical "
+              f"{row['vertical_speed']:.4f}), "
               f"{'at rest' if row['at_rest'] else 'NOT at rest'}, wall {row['wall_time']:.0f} s",
               flush=True)
     else:
