@@ -90,9 +90,10 @@ def test_the_flat_record_is_every_name_once_and_builds_the_same_parameters():
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory) -> tuple[Path, twinsph.Simulation]:
-    # with the walls of the versions before `boundary` was a parameter: a checkpoint they
-    # wrote loads as what they ran
-    scene = cases.get("dam-break", dim=2, dx=0.146 / 8, boundary="repulsive")
+    # with the walls and the diffusion of the versions before `boundary` and `delta_method`
+    # were parameters: a checkpoint they wrote loads as what they ran
+    scene = cases.get("dam-break", dim=2, dx=0.146 / 8, boundary="repulsive",
+                      delta_method="molteni")
     sim = twinsph.Simulation(scene, backend="reference")
     return write_checkpoint(tmp_path_factory.mktemp("ckpt") / "checkpoint.npz", sim), sim
 

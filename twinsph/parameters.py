@@ -71,6 +71,10 @@ DEFAULT_WALL_SLIP = {"dbc": "wall-velocity", "adami": "wall-velocity"}
 #: carries the fluid's pressure (docs/decisions.md, "The default boundary"). The poster's
 #: Monaghan-Kos walls are boundary='repulsive'.
 DEFAULT_BOUNDARY = "adami"
+#: The density diffusion of a scene that names none: Fourtakas et al. (2019)'s form, the
+#: diffusion less its hydrostatic part, so that water at rest does not diffuse (DualSPHysics's
+#: recommended form; docs/decisions.md, "The default density diffusion").
+DEFAULT_DELTA_METHOD = "fourtakas"
 
 #: Default h/dx per kernel: Wendland C2 1.5, cubic spline 1.3.
 DEFAULT_H_OVER_DX = {"wendland": 1.5, "cubic": 1.3}
@@ -245,16 +249,18 @@ class Density:
     delta: float
     shifting: bool
     density_band: float
-    delta_method: str = "molteni"  # defaulted: checkpoints written without it still load
+    # defaulted to the form that ran before delta_method existed: checkpoints written without
+    # it still load the same; a new scene's default is DEFAULT_DELTA_METHOD (resolve)
+    delta_method: str = "molteni"
     delta_lagged: bool = False  # the same
 
     DOCS: ClassVar[dict[str, str]] = {
         "density_method": "'continuity' (default) or 'summation'",
         "delta": "delta-SPH coefficient (Molteni & Colagrossi 2009); default 0.1, 0 turns it off",
-        "delta_method": "density diffusion form: 'molteni' (Molteni & Colagrossi 2009, default) "
-        "or 'fourtakas' (the same less its hydrostatic part, rho0 [(1 + rho0 g.r_ab / "
-        "B)^(1/gamma) - 1], as in Fourtakas et al. 2019, so that water at rest does not "
-        "diffuse)",
+        "delta_method": "density diffusion form: 'fourtakas' (default: Molteni & Colagrossi "
+        "2009's less its hydrostatic part, rho0 [(1 + rho0 g.r_ab / B)^(1/gamma) - 1], as in "
+        "Fourtakas et al. 2019, so that water at rest does not diffuse) or 'molteni' (Molteni "
+        "& Colagrossi 2009 as published)",
         "delta_lagged": "'verlet-dualsphysics' only: the delta-SPH diffusion of the density rate "
         "from the previous step's densities rho^{n-1} instead of rho^n, so that it damps the "
         "three-level step's odd-even mode instead of feeding it (docs/decisions.md, *The "
@@ -289,7 +295,7 @@ class Density:
         return cls(density_method=given.get("density_method", "continuity"),
                    delta=given.get("delta", 0.1), shifting=given.get("shifting", False),
                    density_band=given.get("density_band", 0.5),
-                   delta_method=given.get("delta_method", "molteni"),
+                   delta_method=given.get("delta_method", DEFAULT_DELTA_METHOD),
                    delta_lagged=given.get("delta_lagged", False))
 
     def refuse_combinations(self, integration: Integration, flow: Flow) -> None:
