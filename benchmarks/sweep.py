@@ -7,8 +7,9 @@
 For a validation case (`benchmarks.validation_cases`): the resolutions at the case's fixed
 scheme (on the GPU in each precision asked for), then at the base resolution (default: the
 middle one) one option changed at a time: kernel (cubic spline, h/dx 1.3), h/dx (1.2 and
-2.0 with Wendland), artificial viscosity alpha (0, 0.05, 0.1), delta-SPH off or in its
-hydrostatic-free form (delta_method 'fourtakas', Fourtakas et al. 2019), density by
+2.0 with Wendland), artificial viscosity alpha (0, 0.05, 0.1), delta-SPH off or in the
+form Molteni & Colagrossi (2009) published (delta_method 'molteni'; the default is
+Fourtakas et al. 2019's, less its hydrostatic part), density by
 summation, the predictor-corrector and the one-pass 'verlet-dualsphysics' integrators (the
 latter only where the scene can run it: no bodies), CFL 0.1 and 0.4, the no-slip walls
 (wall_slip 'no-slip', Adami et al. 2012 eqs. 22-23, beside the default 'wall-velocity'),
@@ -54,7 +55,7 @@ OPTIONS = {
     "alpha": [("alpha 0", {"alpha": 0.0}), ("alpha 0.05", {"alpha": 0.05}),
               ("alpha 0.1", {"alpha": 0.1})],
     "delta": [("delta-SPH off", {"delta": 0.0}),
-              ("delta less its hydrostatic part", {"delta_method": "fourtakas"})],
+              ("delta as published (Molteni)", {"delta_method": "molteni"})],
     "density_method": [("summation density", {"density_method": "summation"})],
     "integrator": [("predictor-corrector", {"integrator": "predictor-corrector"}),
                    ("verlet-dualsphysics", {"integrator": "verlet-dualsphysics"})],

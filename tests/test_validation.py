@@ -226,5 +226,5 @@ def test_sweep_command_writes_table_and_pareto_figure(tmp_path):
     sweep.main(["dam-break", "--resolutions", "6,8", "--only", "delta", "--merge", "--out",
                 str(tmp_path), "--figures", str(tmp_path)])
     table = (tmp_path / "sweep-dam-break-reference.md").read_text()
-    assert "CFL 0.4" in table and "delta less its hydrostatic part" in table
+    assert "CFL 0.4" in table and "delta as published (Molteni)" in table
     assert table.count("| resolution (float64) | a/dx=6") == 1
