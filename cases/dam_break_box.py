@@ -27,10 +27,10 @@ gauge H(K+1) (run.json's `gauges` says where each samples):
   particles sit on its faces and the fluid starts dx off them, at the probe); it reaches
   the sensor's place as dx -> 0. A probe with no water within 2h reads NaN (dry).
 - H1-H4 at x = 0.496, 0.992, 1.488 m (between the near wall and the column; H1 behind the
-  box, H2 in front of it) and x = 2.638 m (in the reservoir). The column-height gauge of
-  `twinsph.gauges` reads the highest water within dx of that x across the whole width, not
-  at one (x, z) point as the experiment's gauges do: in 3D it reads the highest water of the
-  cross-section, wherever across it.
+  box, H2 in front of it) and x = 2.638 m (in the reservoir). In 3D each reads the water's
+  height at (x, z = 0.5 m), on the tank's centre line (the set-ups cited give the gauges' x
+  alone), from the fluid within dx of that point along both axes (`twinsph.gauges`); in 2D
+  at x.
 
 The positions are those of the SPHERIC test 2 description as two public set-ups of the test
 lay them out: the box (centred across) in both AQUAgpusph's and Lethe's, the pressure
@@ -84,7 +84,7 @@ PRESSURE_SENSORS = {
     **{f"P{k + 5}": ((BOX_FRONT_X - 0.021 - 0.04 * k, BOX_SIZE[1], CENTRE_Z), (0.0, 1.0, 0.0))
        for k in range(4)},
 }
-#: Water-height gauges: name -> x [m].
+#: Water-height gauges: name -> x [m] (in 3D on the centre line z = CENTRE_Z).
 HEIGHT_GAUGES = {"H1": 0.496, "H2": 0.992, "H3": 1.488, "H4": 2.638}
 
 PARAMETERS: dict[str, Param] = {}  # the benchmark's geometry is fixed
@@ -155,11 +155,13 @@ def build(p: dict, dim: int, dx: float, scheme_params: dict) -> Scene:
 
 def gauges(p: dict, dim: int, dx: float) -> Gauges:
     """P1-P8 one spacing dx off the box's faces into the water, then H1-H4 (module
-    docstring): `Gauges.pressure_points` (8, dim) [m] and `Gauges.height_at` (4,) [m]."""
+    docstring): `Gauges.pressure_points` (8, dim) [m] and `Gauges.height_at` (4,): x [m] in
+    2D, (x, z) [m] on the centre line in 3D."""
     points = []
     for point, normal in PRESSURE_SENSORS.values():
         points.append(tuple(c + dx * n for c, n in zip(point[:dim], normal[:dim], strict=True)))
-    return Gauges(pressure_points=points, height_at=list(HEIGHT_GAUGES.values()))
+    heights = [x if dim == 2 else (x, CENTRE_Z) for x in HEIGHT_GAUGES.values()]
+    return Gauges(pressure_points=points, height_at=heights)
 
 
 CASE = Case(

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..faults import NO_FAULT
+from ..gauges import GaugeParticles
 from ..grid import keeps_table, make_grid, n_cells, rebuilds_early
 from ..particles import FLUID, Bodies, Particles
 from ..plan import StagePlan
@@ -335,6 +336,15 @@ class GpuBackend:
                 values = st.to_scene_order(name)
                 setattr(out, name, values.astype(getattr(out, name).dtype))
         return out, self.bodies_state()
+
+    def gauge_particles(self) -> GaugeParticles:
+        """The resident device arrays, sorted order, the working precision: the gauges are
+        computed on the card (twinsph/gauges.py). m is the fluid's one mass where the layout
+        keeps no mass array."""
+        self._check_kept_table()
+        st = self.particles
+        mass = st.m if st.has("m") else self.kind_masses[0]  # (fluid, wall, body)
+        return GaugeParticles(st.x, st.v, st.p, st.rho, mass, st.kind)
 
     def bodies_state(self) -> Bodies:
         if self.rigid is None:

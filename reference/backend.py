@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..faults import MOVED_TOO_FAR, NO_FAULT
+from ..gauges import GaugeParticles
 from ..grid import keeps_table, rebuilds_early
 from ..particles import Bodies, Particles
 from ..plan import StagePlan
@@ -252,6 +253,11 @@ class ReferenceBackend:
 
     def bodies_state(self) -> Bodies:
         return self.bodies.copy()
+
+    def gauge_particles(self) -> GaugeParticles:
+        particles, _ = self.state()  # in scene order: under ranks, gathered from them all
+        return GaugeParticles(particles.x, particles.v, particles.p, particles.rho,
+                              particles.m, particles.kind)
 
     def front_position(self) -> float:
         """Surge front: the largest x among fluid particles with at least 3 fluid neighbours

@@ -448,7 +448,8 @@ def test_dam_break_box_2d_gauges_are_the_centre_plane_of_the_3d_ones():
     gauges_2d, gauges_3d = (cases.gauges(BOX, dim, dx=BOX_COARSEST_DX) for dim in (2, 3))
     np.testing.assert_allclose(np.asarray(gauges_2d.pressure_points),
                                np.asarray(gauges_3d.pressure_points)[:, :2])
-    assert gauges_2d.height_at == gauges_3d.height_at == [0.496, 0.992, 1.488, 2.638]
+    assert gauges_2d.height_at == [0.496, 0.992, 1.488, 2.638]
+    assert gauges_3d.height_at == [(x, 0.5) for x in gauges_2d.height_at]  # the centre line
     assert list(dam_break_box.PRESSURE_SENSORS) == [f"P{k}" for k in range(1, 9)]
     assert list(dam_break_box.HEIGHT_GAUGES) == ["H1", "H2", "H3", "H4"]
 

@@ -117,3 +117,39 @@ def test_force_on_a_body_held_still_in_still_water_is_its_buoyancy():
     assert result.gauges["height_0 [m]"][-1] == pytest.approx(depth, abs=dx)
     probe = result.gauges["p_0 [Pa]"][-1]
     assert probe == pytest.approx(1000 * G * (depth - 0.1), rel=0.05)
+
+
+def _two_depths_3d(dx=0.02):
+    """3D water 0.1 m deep, and 0.2 m deep over z < 0.25 m, on a 1 x 0.5 m floor (particles
+    only, no run)."""
+    scene = twinsph.Scene(3, dx, c0=20.0)
+    scene.add_fluid_box((0.0, 0.0, 0.0), (1.0, 0.1, 0.5))
+    scene.add_fluid_box((0.0, 0.1, 0.0), (1.0, 0.2, 0.25))
+    params = scene.resolve()
+    particles, _ = build_particles(scene, params)
+    return particles, params
+
+
+def test_a_3d_column_height_reads_at_an_x_z_point_or_across_the_width_at_an_x():
+    """In 3D an (x, z) gauge reads the water at that point, an x alone the highest water
+    across the width there."""
+    particles, params = _two_depths_3d()
+    deep, shallow, across = column_height_at([(0.5, 0.1), (0.5, 0.4), 0.5], particles, params)
+    assert deep == pytest.approx(0.2, abs=1e-9)
+    assert shallow == pytest.approx(0.1, abs=1e-9)
+    assert across == pytest.approx(0.2, abs=1e-9)
+    assert Gauges(height_at=[(0.5, 0.1), 0.5]).positions() == {
+        "height_0 [m]": {"x": 0.5, "z": 0.1}, "height_1 [m]": {"x": 0.5}}
+
+
+@pytest.mark.parametrize("gauges,message", [
+    (Gauges(height_at=[(0.2, 0.1)]), r"height_at\[0\]=\(0.2, 0.1\) is not valid"),
+    (Gauges(height_at=[0.2, float("nan")]), r"height_at\[1\]=nan is not valid"),
+    (Gauges(pressure_points=[(0.2, 0.1, 0.0)]), r"pressure_points\[0\]=\(0.2, 0.1, 0.0\)"),
+])
+def test_gauges_that_cannot_sample_the_scene_are_refused_before_the_run(gauges, message):
+    """A 2D run's gauges: an (x, z) height or a 3D probe is refused with its entry named,
+    before a step is taken."""
+    scene = cases.get("hydrostatic", dim=2, water_depth=0.4, dx=0.04)
+    with pytest.raises(ValueError, match=message):
+        twinsph.simulate(scene, backend="reference", t_end=0.01, progress=False, gauges=gauges)

@@ -481,6 +481,8 @@ def simulate(
                              f"the checkpoint (dt = {sim.dt:.3g} s), more than the "
                              f"{MAX_STEPS:.0e} a run takes unless asked for: pass "
                              "allow_long=True (--allow-long)")
+    if gauges is not None:
+        gauges.check(sim.params.dim)
     recorder = Recorder(sim, sample_interval=sample_interval or max(t_end, 1e-12) / 200)
     recorder.gauges = gauges
     writer = None

@@ -12,6 +12,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from .gauges import GaugeParticles
 from .particles import Bodies, Particles
 
 
@@ -72,6 +73,10 @@ class Backend(Protocol):
 
     def bodies_state(self) -> Bodies:
         """A copy of the bodies on the host."""
+
+    def gauge_particles(self) -> GaugeParticles:
+        """What the gauges read, where the backend holds it (twinsph/gauges.py): host
+        arrays on the CPU backends, the resident device arrays on the GPU; any order."""
 
     def front_position(self) -> float:
         """The surge front: the largest x of a fluid particle with 3 or more fluid

@@ -80,7 +80,10 @@ class Recorder:
         if self.has_front:
             self.fronts.append(sim.backend.front_position())
         if self.gauges is not None:
-            particles, _ = sim.backend.state()
+            # the backend's own arrays (on the card for a GPU run), or a host copy for
+            # gauges that read more than GaugeParticles holds
+            particles = (sim.backend.gauge_particles() if self.gauges.on_device
+                         else sim.backend.state()[0])
             self.gauge_rows.append(self.gauges.sample(sim.t, particles, sim.params,
                                                       sim.backend.lost))
         if sim.plan.has_bodies:
