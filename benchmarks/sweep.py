@@ -21,7 +21,9 @@ time, the case's main error); a run that stops on a fault is kept with its messa
 error. Writes benchmarks/results/sweep-<case>-<backend>.{md,json} and docs/figures/pareto-<case>.png
 (error against wall time on log axes, the Pareto front joined), and states the recommended
 setting: the variant at the base resolution with the lowest error among those costing at
-most 1.5 times the default's wall time (the default unless another beats it there).
+most 1.5 times the default's wall time, if it lowers the default's error by 2% of it or more
+(the default unless another beats it there: a time step that moves the dam break's front by
+a millionth does not).
 The sweep's simulated time is the case's `sweep_t_end` (the front data only, for the dam
 breaks; 2 s for the hydrostatic tank), so its errors are those measures at that time.
 --dry-run prints every run with its particles, steps and estimated seconds. --merge keeps the
@@ -69,6 +71,7 @@ OPTIONS = {
 #: docs/decisions.md, "The default boundary"), which overrides the sweep's cost allowance.
 NOT_RECOMMENDED = frozenset({"boundary"})
 WALL_ALLOWANCE = 1.5  # a recommended variant may cost this much more than the default
+MIN_GAIN = 0.02  # ... and must lower the default's error by this share of it, at least
 
 
 def plan(vcase, backend: str, resolutions, base: int, precisions, only) -> list[dict]:
@@ -115,6 +118,8 @@ def recommend(vcase, points, base: int, precision: str) -> dict:
                   and p.get("group") not in NOT_RECOMMENDED and math.isfinite(p["error"])
                   and p["wall_time"] <= WALL_ALLOWANCE * default["wall_time"]]
     best = min(candidates, key=lambda p: p["error"])
+    if best["error"] > (1.0 - MIN_GAIN) * default["error"]:
+        best = default  # a tie within the measure's noise does not beat the default
     if best is default or not best["overrides"]:
         return {"setting": "case default", "overrides": {}, "error": default["error"],
                 "why": "no single change at the base resolution lowered the error within "

@@ -228,3 +228,20 @@ def test_sweep_command_writes_table_and_pareto_figure(tmp_path):
     table = (tmp_path / "sweep-dam-break-reference.md").read_text()
     assert "CFL 0.4" in table and "delta as published (Molteni)" in table
     assert table.count("| resolution (float64) | a/dx=6") == 1
+
+
+def test_sweep_keeps_the_default_where_a_variant_only_ties_it():
+    """A variant within 2% of the default's error (a time step that moves the front by a
+    millionth) is not recommended over it; one 3% better is."""
+    from benchmarks import sweep
+
+    vcase = validation_cases.get("dam-break")
+
+    def point(label, overrides, error):
+        return {"label": label, "overrides": overrides, "wall_time": 1.0, "error": error,
+                "resolution": 15, "precision": "float64"}
+
+    tied = [point("default", {}, 0.07042216), point("CFL 0.4", {"cfl": 0.4}, 0.07042039)]
+    assert sweep.recommend(vcase, tied, 15, "float64")["setting"] == "case default"
+    better = [*tied, point("alpha 0.1", {"alpha": 0.1}, 0.0683)]
+    assert sweep.recommend(vcase, better, 15, "float64")["overrides"] == {"alpha": 0.1}
