@@ -140,6 +140,8 @@ def energy_scale(particles, params) -> float:
 class StabilityMonitor(Gauges):
     """Gauges plus max |rho/rho0 - 1| over fluid and total energy; keeps its rows."""
 
+    on_device = False  # its energies read the bodies and every field: the host copy
+
     def __init__(self, pressure_points=None) -> None:
         super().__init__(pressure_points=list(pressure_points or []))
         self.rows: list[list[float]] = []
