@@ -146,6 +146,37 @@ def test_the_command_line_under_two_ranks_writes_one_record_with_the_decompositi
                                   np.load(alone / "snapshots" / last.name)["x"])
 
 
+@pytest.mark.slow  # four runs, two of them on two ranks: ~2-3 min
+@needs_mpi
+def test_a_run_saved_on_two_ranks_restarts_on_two_or_on_one_as_if_never_stopped(tmp_path):
+    """A dam break with a table skin checkpointed at 0.02 s by two ranks: restarted to 0.04 s
+    on two ranks and on one process, both end where one process run straight through ends,
+    to the bit (the checkpoint is gathered into the one-process form)."""
+    base = ["-m", "twinsph", "run", "dam-break", "--backend", "parallel", "--no-progress",
+            "--set", "table_skin=0.2", "--output-interval", "0.02"]
+    saved = tmp_path / "saved"
+    done = _mpiexec_run(2, [*base, "--t-end", "0.02", "--checkpoint-interval", "0.01",
+                            "--out", str(saved)], timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    restart = [*base, "--restart", str(saved / "checkpoint.npz"), "--t-end", "0.04"]
+    done = _mpiexec_run(2, [*restart, "--out", str(tmp_path / "on-two")], timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    for out, extra in (("on-one", ["--restart", str(saved / "checkpoint.npz")]),
+                       ("straight", [])):
+        args = [*base, *extra, "--t-end", "0.04", "--out", str(tmp_path / out)]
+        subprocess.run([sys.executable, *args], check=True, capture_output=True, timeout=300)
+
+    def last_snapshot(name):
+        return np.load(sorted((tmp_path / name / "snapshots").glob("snap_*.npz"))[-1])
+
+    straight = last_snapshot("straight")
+    for name in ("on-two", "on-one"):
+        restarted = last_snapshot(name)
+        assert float(restarted["t"]) == float(straight["t"]), name
+        for field in ("x", "v", "rho", "p"):
+            assert np.array_equal(restarted[field], straight[field]), f"{field} ({name})"
+
+
 @needs_mpi
 def test_a_fault_stops_every_rank_with_one_line_naming_the_rank_step_and_particle(tmp_path):
     done = _mpiexec_run(2, ["-m", "twinsph", "run", "dam-break", "--t-end", "0.01", "--out",

@@ -17,7 +17,8 @@ collectives: every rank runs the same driver and calls them at the same steps.
 
 Bodies: every rank holds every body's state and moves it the same way, from force and
 torque sums over the body particles of all ranks in global index order (`move_body`).
-Not here yet: checkpoints, the GPU.
+Checkpoints are gathered into the one-process form (`restart_state`), so a run saved on R
+ranks restarts on any number (`restore`). Not here yet: the GPU.
 """
 
 from __future__ import annotations
@@ -369,12 +370,37 @@ class RankBackend(ParallelBackend):
                          "table_builds": self.table_builds}
 
     def restart_state(self) -> dict[str, np.ndarray]:
-        raise ValueError(f"checkpoints are not written under {self.comm.size} MPI ranks yet "
-                         "(docs/steps/12-ranks.md): run without --checkpoint-interval")
+        """The one-process restart state (cpu/backend.py), every per-row array gathered from
+        the ranks in global particle order (a collective): the checkpoint rank 0 writes is
+        the one a one-rank run writes, so it restarts on any number of ranks."""
+        return super().restart_state()
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
-        raise ValueError(f"a restart under {self.comm.size} MPI ranks is not supported yet "
-                         "(docs/steps/12-ranks.md): restart the checkpoint on one process")
+        """Load a checkpoint's restart state (scene order, any rank count wrote it): the
+        table and the cuts of the positions the table was built from, then this rank's rows
+        of each saved array (halo rows included) by their global index."""
+        if self.x_built is not None and "x_built" in saved:
+            now = self.in_original_order(self.particles.x)
+            self.particles.x[...] = saved["x_built"][self.rank]
+            self.build_table()  # the cuts, the migration and the halo of then
+            self.particles.x[...] = now[self.rank]
+            self.moved = tuple(float(m) for m in saved["table_moved"])
+            self.halo_fresh = False
+        else:
+            self.build_table()
+        for name in self._restart_fields():
+            if name not in saved:
+                raise ValueError(f"checkpoint has no field {name!r}: it was not written by "
+                                 f"a {self.params.integrator!r} run")
+            target, values = getattr(self, name), saved[name]
+            per_row = target.shape[0] == self.particles.n
+            expected = ((int(self.comm.allreduce(self.n_owned)), *target.shape[1:]) if per_row
+                        else target.shape)
+            if values.shape != expected:
+                raise ValueError(f"checkpoint field {name!r} has shape {values.shape}, "
+                                 f"expected {expected}")
+            target[...] = values[self.rank] if per_row else values
+        self.lost = int(saved["lost"])
 
 
 def _max():

@@ -1,8 +1,10 @@
-"""The run folder under several ranks: rank 0 writes run.json, the snapshots and the series.
+"""The run folder under several ranks: rank 0 writes run.json, the snapshots, the series and
+the checkpoints.
 
 Every rank runs the same `RunWriter` steps, because the state it writes is gathered by
 collectives (twinsph/ranks/backend.py `in_original_order`): each snapshot holds every
-particle in scene order, one file, as a one-rank run writes it. run.json gains the
+particle in scene order, one file, as a one-rank run writes it, and so does each checkpoint
+(a run saved on R ranks restarts on any number). run.json gains the
 decomposition (the cuts and the rows each rank holds, at the last table rebuild).
 """
 
@@ -21,10 +23,6 @@ class RankWriter(RunWriter):
 
     def __init__(self, out, sim, *args, **kwargs) -> None:
         self.comm = sim.backend.comm
-        if kwargs.get("checkpoint_interval") is not None:
-            raise ValueError(f"checkpoint_interval={kwargs['checkpoint_interval']!r} is not "
-                             f"valid under {self.comm.size} MPI ranks yet: run "
-                             "without checkpoints")
         super().__init__(out, sim, *args, **kwargs)
 
     @property
@@ -43,6 +41,17 @@ class RankWriter(RunWriter):
         if self.surface and np.isfinite(fields["x"]).all():
             surface_flags(sim.backend)
         self.snapshots.append({"index": len(self.snapshots), "t": sim.t, "step": sim.steps})
+        return None
+
+    def write_checkpoint(self, sim):
+        """checkpoint.npz by rank 0, in the one-process form (twinsph/ranks/backend.py
+        `restart_state`): every rank takes part in the gathers."""
+        if self.checkpoint_interval is None:
+            return None
+        if self.writes:
+            return super().write_checkpoint(sim)
+        sim.backend.state()  # the collectives of write_checkpoint, in its order
+        sim.backend.restart_state()
         return None
 
     def write_series(self, recorder) -> None:
