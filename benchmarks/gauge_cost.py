@@ -9,8 +9,9 @@ height gauges sampled every `--interval` s where the backend holds the state ('r
 on the card for a GPU run, `twinsph.gauges`), and the same gauges sampled from a host copy
 of the whole state ('host copy', as every gauge was read before the gauges ran where the
 state lives). Each run's wall time (`simulate`'s time loop: set-up out, the first calls'
-compilation measured apart) over particles x steps gives ns per particle-step; the record
-holds the three and their ratios. Writes benchmarks/results/gauge_cost-<machine>.json.
+compilation measured apart, the gauges' own first calls made before) over particles x steps
+gives ns per particle-step; the record holds the three and their ratios. Writes
+benchmarks/results/gauge_cost-<machine>.json.
 """
 
 from __future__ import annotations
@@ -59,6 +60,10 @@ def main(argv=None) -> int:
     resident = cases.gauges(CASE, args.dim, dx=dx)
     host_copy = HostCopyGauges(pressure_points=resident.pressure_points,
                                height_at=resident.height_at)
+    # the gauges' first calls compile their array kernels (CuPy, once a process): outside
+    warm = twinsph.Simulation(scene, backend=args.backend, precision=args.precision)
+    resident.sample(0.0, warm.backend.gauge_particles(), warm.params, 0)
+    del warm
     record = run_record("gauge_cost", with_card=args.backend == "gpu")
     record.update(case=CASE, dim=args.dim, dx=dx, t_end=args.t_end, interval=args.interval,
                   backend=args.backend, precision=args.precision, runs={})
