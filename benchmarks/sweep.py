@@ -26,7 +26,8 @@ most 1.5 times the default's wall time, if it lowers the default's error by 2% o
 a millionth does not).
 The sweep's simulated time is the case's `sweep_t_end` (the front data only, for the dam
 breaks; 2 s for the hydrostatic tank), so its errors are those measures at that time.
---dry-run prints every run with its particles, steps and estimated seconds. --merge keeps the
+--dry-run prints every run with its particles, steps and estimated seconds; --plot-only redraws
+from the saved JSON and recommends again by the rule of the code. --merge keeps the
 saved runs of the options not run now (with --only: add a variant without rerunning all;
 --only leaves the resolution runs out unless it names `resolution`).
 """
@@ -214,9 +215,12 @@ def main(argv=None) -> int:
     stem = Path(args.out) / f"sweep-{vcase.name}-{args.backend}"
     figure = Path(args.figures) / f"pareto-{vcase.name}.png"
     t_end = vcase.sweep_t_end or vcase.t_end
-    if args.plot_only:
+    if args.plot_only:  # the saved runs, recommended from again by the rule of now
         saved = json.loads(stem.with_suffix(".json").read_text())
-        write_outputs(vcase, saved["points"], saved["recommended"], stem, figure,
+        variants = [p for p in saved["points"] if not p["group"].startswith("resolution")]
+        rec = (recommend(vcase, saved["points"], variants[0]["resolution"],
+                         variants[0]["precision"]) if variants else saved["recommended"])
+        write_outputs(vcase, saved["points"], rec, stem, figure,
                       saved["command"], saved["backend"], saved["device"], saved["t_end"],
                       saved["date"], saved["commit"])
         print(f"redrew {figure} and {stem}.md")
