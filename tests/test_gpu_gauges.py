@@ -26,7 +26,8 @@ BOX = "dam-break-box"
 
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
-@pytest.mark.parametrize("dim", [2, 3])
+# 3D: ~6 min a precision on the host emulation (CI's), seconds on a card
+@pytest.mark.parametrize("dim", [2, pytest.param(3, marks=pytest.mark.slow)])
 def test_gauges_on_the_card_read_what_the_host_copy_reads(dim, precision):
     """The SPHERIC dam break on a box at its coarsest spacing (4 across the box), run until
     the wave has struck the box (0.45 s): the eight probes, the four heights (in 3D at (x, z)
