@@ -109,3 +109,32 @@ def test_a_new_run_without_vtk_removes_the_earlier_runs_paraview_files(tmp_path)
     assert (out / "snapshots.pvd").exists() and list(out.rglob("*.vtu"))
     assert main(args) == 0
     assert not (out / "snapshots.pvd").exists() and not list(out.rglob("*.vtu"))
+
+
+def test_a_parallel_file_lists_its_pieces_and_their_arrays(tmp_path):
+    """write_pvtu over two pieces of one snapshot (as two ranks write them): a
+    PUnstructuredGrid naming each piece, relative to its folder, and each point array with
+    the type and components the pieces hold; each piece reads back as its rows."""
+    from twinsph.paraview import write_pvtu
+
+    snapshot = random_snapshot(40, 3)
+    snapshot["index"] = np.arange(40)
+    halves = [{k: (v if np.ndim(v) == 0 else v[rows]) for k, v in snapshot.items()}
+              for rows in (slice(0, 25), slice(25, 40))]
+    pieces = [write_vtu(tmp_path / f"snap_00000_rank{r}.vtu", half)
+              for r, half in enumerate(halves)]
+    pvtu = write_pvtu(tmp_path / "snap_00000.pvtu", pieces, halves[0])
+    root = ET.parse(pvtu).getroot()
+    grid = root.find("PUnstructuredGrid")
+    assert root.get("type") == "PUnstructuredGrid" and grid is not None
+    assert [p.get("Source") for p in grid.findall("Piece")] == [p.name for p in pieces]
+    arrays = {a.get("Name"): (a.get("type"), a.get("NumberOfComponents"))
+              for a in grid.find("PPointData")}
+    assert arrays == {"velocity": ("Float64", "3"), "pressure": ("Float64", "1"),
+                      "density": ("Float64", "1"), "kind": ("Int8", "1"),
+                      "body_id": ("Int32", "1"), "surface": ("Int8", "1"),
+                      "index": ("Int64", "1")}
+    assert grid.find("PPoints")[0].get("NumberOfComponents") == "3"
+    for piece, half in zip(pieces, halves, strict=True):
+        np.testing.assert_array_equal(meshio.read(piece).point_data["index"].ravel(),
+                                      half["index"])

@@ -15,6 +15,7 @@ import json
 import shutil
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -175,6 +176,33 @@ def test_a_run_saved_on_two_ranks_restarts_on_two_or_on_one_as_if_never_stopped(
         assert float(restarted["t"]) == float(straight["t"]), name
         for field in ("x", "v", "rho", "p"):
             assert np.array_equal(restarted[field], straight[field]), f"{field} ({name})"
+
+
+@pytest.mark.slow  # two ranks compiling: ~40 s
+@needs_mpi
+def test_two_ranks_write_a_paraview_piece_each_and_rank_0_the_file_over_them(tmp_path):
+    """--vtk on two ranks: every snapshot is a .pvtu over two .vtu pieces, listed in the
+    .pvd; the pieces' particles, put in order by their `index`, are the gathered snapshot's."""
+    meshio = pytest.importorskip("meshio")
+    out = tmp_path / "run"
+    done = _mpiexec_run(2, ["-m", "twinsph", "run", "dam-break", "--backend", "parallel",
+                            "--t-end", "0.01", "--output-interval", "0.005", "--vtk",
+                            "--out", str(out), "--no-progress"], timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    listed = [d.get("file") for d in ET.parse(out / "snapshots.pvd").getroot().iter("DataSet")]
+    record = json.loads((out / "run.json").read_text())
+    assert listed == [s["vtk"] for s in record["snapshots"]] and len(listed) >= 2
+    for entry in record["snapshots"]:
+        pieces = [out / "snapshots" / p.get("Source")
+                  for p in ET.parse(out / entry["vtk"]).getroot().iter("Piece")]
+        assert len(pieces) == 2
+        read = [meshio.read(p) for p in pieces]
+        index = np.concatenate([m.point_data["index"].ravel() for m in read])
+        points = np.concatenate([m.points for m in read])
+        gathered = np.load(out / entry["file"])
+        assert np.array_equal(np.sort(index), np.arange(len(gathered["x"])))
+        order = np.argsort(index)
+        np.testing.assert_array_equal(points[order][:, :2], gathered["x"])
 
 
 @needs_mpi

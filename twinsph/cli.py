@@ -377,8 +377,10 @@ def remove_stale_outputs(out: Path) -> list[Path]:
     if world_rank() != 0:  # under mpiexec, rank 0 owns the folder (twinsph/ranks/output.py)
         return []
     keep |= {out / s["vtk"] for s in record["snapshots"] if "vtk" in s}
+    keep |= {out / p for s in record["snapshots"] for p in s.get("vtk_pieces", ())}
     candidates = sorted((out / "snapshots").glob("snap_*.npz"))
     candidates += sorted((out / "snapshots").glob("snap_*.vtu"))
+    candidates += sorted((out / "snapshots").glob("snap_*.pvtu"))
     candidates += [out / f for f in SERIES_FILES + ("snapshots.pvd",) if (out / f).exists()]
     # pictures of an earlier run (twinsph render writes them after the run)
     candidates += sorted((out / "frames").glob("frame_*.png"))

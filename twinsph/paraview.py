@@ -5,7 +5,9 @@ Each particle is a VTK vertex with point data `velocity` (3-vector [m/s]; z = 0 
 (-1 off bodies) and, where the snapshot holds them, `surface` (1 on free-surface fluid,
 twinsph.reference.surface). 2D positions get z = 0. Lost particles are kept (filter them
 with a Threshold on `kind`), so particle i is point i in every file. Open the .pvd in
-ParaView for the whole run; its time is the simulated time [s].
+ParaView for the whole run; its time is the simulated time [s]. A run on several MPI ranks
+writes each snapshot as one piece a rank (its own particles, with their scene `index`) and
+a .pvtu over the pieces, which the .pvd lists.
 
 Why pyevtk: it does one thing, write VTK XML files with raw binary appended data (compact
 and fast to load), is pure Python on NumPy alone, and is kept up (1.7.0, 2026). meshio
@@ -21,9 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-#: The point data of a snapshot's .vtu: VTK name -> snapshot (.npz) field.
+#: The point data of a snapshot's .vtu: VTK name -> snapshot (.npz) field; `index`, the
+#: particle's scene index, only in the pieces of a run on several ranks (whose pieces hold
+#: other particles at each snapshot).
 POINT_DATA = {"velocity": "v", "pressure": "p", "density": "rho", "kind": "kind",
-              "body_id": "body_id", "surface": "surface"}
+              "body_id": "body_id", "surface": "surface", "index": "index"}
 
 
 def _components(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -48,6 +52,8 @@ def point_data(snapshot) -> dict:
             data[name] = np.ascontiguousarray(values, dtype=np.int8)
         elif field == "body_id":
             data[name] = np.ascontiguousarray(values, dtype=np.int32)
+        elif field == "index":
+            data[name] = np.ascontiguousarray(values, dtype=np.int64)
         else:
             data[name] = np.ascontiguousarray(values, dtype=np.float64)
     return data
@@ -70,6 +76,34 @@ def write_vtu(path: Path, snapshot) -> Path:
     stem = path.parent / f".{path.stem}.{os.getpid()}.tmp"
     written = Path(pointsToVTK(str(stem), px, py, pz, data=point_data(snapshot)))
     os.replace(written, path)
+    return path
+
+
+def write_pvtu(path: Path, pieces: list[Path], sample) -> Path:
+    """The parallel file (.pvtu) over the .vtu `pieces` of one snapshot (a rank's particles
+    each), atomically; `sample` is a snapshot-like mapping with the pieces' fields, for the
+    arrays' names, types and components. The piece names are relative to its folder."""
+    from pyevtk.vtk import VtkParallelFile, VtkPUnstructuredGrid
+
+    path = Path(path)
+    if path.suffix != ".pvtu":
+        raise ValueError(f"path={str(path)!r} is not valid: expected a .pvtu file name")
+    stem = path.parent / f".{path.stem}.{os.getpid()}.tmp"
+    parallel = VtkParallelFile(str(stem), VtkPUnstructuredGrid)
+    parallel.openGrid()
+    parallel.openData("PPoint")  # PPointData, as pyevtk's own parallel writers open it
+    for name, values in point_data(sample).items():
+        columns = values if isinstance(values, tuple) else (values,)
+        parallel.addHeader(name, columns[0].dtype, len(columns))
+    parallel.closeData("PPoint")
+    parallel.openElement("PPoints")
+    parallel.addHeader("points", np.dtype(np.float64), 3)
+    parallel.closeElement("PPoints")
+    for piece in pieces:
+        parallel.addPiece(source=os.path.relpath(Path(piece), start=path.parent))
+    parallel.closeGrid()
+    parallel.save()
+    os.replace(parallel.getFileName(), path)
     return path
 
 
