@@ -50,9 +50,10 @@ def array_module(a):
 
 
 def to_host(values) -> np.ndarray:
-    """A float64 NumPy copy of a NumPy or CuPy array."""
-    return np.asarray(values.get() if hasattr(values, "get") and not isinstance(
-        values, np.ndarray) else values, dtype=np.float64)
+    """A float64 NumPy array of a NumPy or CuPy array."""
+    if array_module(values) is not np:
+        values = values.get()
+    return np.asarray(values, dtype=np.float64)
 
 
 def kernel_values(params: Parameters, r):
