@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 import twinsph
-from twinsph.parameters import CONTACT_REST_SPACINGS, contact_resting_gap
+from twinsph.parameters import contact_resting_gap
 from twinsph.particles import BODY
 from twinsph.scene import Scene
 
@@ -40,22 +40,19 @@ SETTLED_SPEED = 0.02  # [m/s]: a block moving up or down slower than this at t_e
 def scene(dim: int, dx: float, density: float) -> Scene:
     """The tank, the water and the block: above the floor if it sinks, on it if it floats."""
     out = Scene(dim, dx)
-    y = RELEASE_HEIGHT if density > 1000.0 else 0.5 * SIDE + resting_gap(dx)
     if dim == 2:
         out.add_tank((0.0, 0.0), (1.0, 1.0))
         out.add_fluid_box((0.0, 0.0), (1.0, DEPTH), hydrostatic=True)
+    else:
+        out.add_tank((0.0, 0.0, 0.0), (WIDTH_3D[0], 1.0, WIDTH_3D[1]))
+        out.add_fluid_box((0.0, 0.0, 0.0), (WIDTH_3D[0], DEPTH, WIDTH_3D[1]), hydrostatic=True)
+    y = RELEASE_HEIGHT if density > 1000.0 else 0.5 * SIDE + contact_resting_gap(out.resolve())
+    if dim == 2:
         out.add_body("rectangle", (0.5, y), (SIDE, SIDE), density=density)
     else:
-        length, across = WIDTH_3D
-        out.add_tank((0.0, 0.0, 0.0), (length, 1.0, across))
-        out.add_fluid_box((0.0, 0.0, 0.0), (length, DEPTH, across), hydrostatic=True)
-        out.add_body("box", (0.5 * length, y, 0.5 * across), (SIDE,) * 3, density=density)
+        out.add_body("box", (0.5 * WIDTH_3D[0], y, 0.5 * WIDTH_3D[1]), (SIDE,) * 3,
+                     density=density)
     return out
-
-
-def resting_gap(dx: float) -> float:
-    """`contact_resting_gap` before the scene has its particles [m]."""
-    return (CONTACT_REST_SPACINGS - 1.0) * dx
 
 
 def floating_height(dim: int, density: float) -> float:
